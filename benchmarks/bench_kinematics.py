@@ -90,12 +90,10 @@ def main() -> None:
     for name, seconds in per_pose.items():
         print(f"  {name:<40s} {seconds * 1e6:10.3f} us/pose")
     base = per_pose["vectorised closed-form IK"]
-    print(
-        f"  ratio CLIK / vectorised IK            {per_pose['pinocchio CLIK (generic iterative)'] / base:10.0f}x"
-    )
-    print(
-        f"  ratio per-pose loop / vectorised IK   {per_pose['closed-form IK, one call per pose'] / base:10.0f}x"
-    )
+    clik_ratio = per_pose["pinocchio CLIK (generic iterative)"] / base
+    loop_ratio = per_pose["closed-form IK, one call per pose"] / base
+    print(f"  ratio CLIK / vectorised IK            {clik_ratio:10.0f}x")
+    print(f"  ratio per-pose loop / vectorised IK   {loop_ratio:10.0f}x")
     print("  targets: vectorised IK <= 1 us/pose, >= 100x CLIK; FK from actuators <= 20 us/pose")
 
 

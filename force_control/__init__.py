@@ -1,1 +1,57 @@
-"""force_control."""
+"""Force control of the pneumatic polishing head: plant, environment, impedance controllers."""
+
+from force_control.adaptive_impedance import AdaptiveParams, compute_lyapunov_function
+from force_control.environment import Environment, compute_contact_force
+from force_control.exceptions import ForceControlError, ScenarioError, SimulationError
+from force_control.force_controller import (
+    AdaptiveImpedanceController,
+    ControllerConfig,
+    ForceController,
+    ImpedanceController,
+)
+from force_control.force_sensor import ForceSensorParams
+from force_control.impedance import LAWS, ImpedanceParams, compute_steady_state_force
+from force_control.metrics import StepMetrics, compute_step_metrics
+from force_control.pneumatic_plant import (
+    STATED_MODEL_COEFFICIENTS,
+    LinearPlant,
+    ModelComparison,
+    PneumaticParams,
+    build_stated_model,
+    build_table_model,
+    compare_models,
+)
+from force_control.position_loop import PositionLoopParams
+from force_control.profile import Profile
+from force_control.simulation import ForceTrace, simulate
+
+__all__ = [
+    "LAWS",
+    "STATED_MODEL_COEFFICIENTS",
+    "AdaptiveImpedanceController",
+    "AdaptiveParams",
+    "ControllerConfig",
+    "Environment",
+    "ForceControlError",
+    "ForceController",
+    "ForceSensorParams",
+    "ForceTrace",
+    "ImpedanceController",
+    "ImpedanceParams",
+    "LinearPlant",
+    "ModelComparison",
+    "PneumaticParams",
+    "PositionLoopParams",
+    "Profile",
+    "ScenarioError",
+    "SimulationError",
+    "StepMetrics",
+    "build_stated_model",
+    "build_table_model",
+    "compare_models",
+    "compute_contact_force",
+    "compute_lyapunov_function",
+    "compute_steady_state_force",
+    "compute_step_metrics",
+    "simulate",
+]

@@ -1,0 +1,72 @@
+"""Step-response figures, defined once and used everywhere (README, tests, reports).
+
+For a setpoint step from F_0 to F_1 at t_0, on the contact force F(t) for t in [t_0, t_end):
+- rise time: from the first time F has covered 10 % of the step to the first time it has
+  covered 90 % (10–90 % rise time) [s];
+- overshoot: max(0, peak beyond F_1) / |F_1 - F_0| [%];
+- settling time: from t_0 to the last time F is outside F_1 +- band (default 0.5 N, absolute;
+  the paper never defines it) [s]; 0 if it never leaves, inf if it never settles;
+- steady-state error: mean of F - F_1 over the last `tail_fraction` of the window [N].
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+__all__ = ["StepMetrics", "compute_step_metrics"]
+
+
+class StepMetrics(NamedTuple):
+    """Figures of one step (see the module docstring for the definitions)."""
+
+    rise_time_s: float
+    overshoot_percent: float
+    settling_time_s: float
+    steady_state_error_N: float
+    peak_N: float
+
+
+def compute_step_metrics(
+    t_s: ArrayLike,
+    force_N: ArrayLike,
+    t_step_s: float,
+    force_before_N: float,
+    force_after_N: float,
+    *,
+    t_end_s: float = math.inf,
+    band_N: float = 0.5,
+    tail_fraction: float = 0.2,
+) -> StepMetrics:
+    """Rise time, overshoot, settling time and steady-state error of one step."""
+    t = np.asarray(t_s, dtype=float)
+    f = np.asarray(force_N, dtype=float)
+    window = (t >= t_step_s) & (t < t_end_s)
+    tw, fw = t[window], f[window]
+    if tw.size < 2:
+        raise ValueError(f"no samples in the window [{t_step_s}, {t_end_s}) s")
+    step = force_after_N - force_before_N
+    if step == 0.0:
+        raise ValueError("force_before_N == force_after_N: no step to measure")
+    progress = (fw - force_before_N) / step
+    reached_10 = np.flatnonzero(progress >= 0.1)
+    reached_90 = np.flatnonzero(progress >= 0.9)
+    rise = (
+        float(tw[reached_90[0]] - tw[reached_10[0]])
+        if reached_10.size and reached_90.size
+        else math.inf
+    )
+    overshoot = max(0.0, float(np.max(progress)) - 1.0) * 100.0
+    outside = np.flatnonzero(np.abs(fw - force_after_N) > band_N)
+    if outside.size == 0:
+        settling = 0.0
+    elif outside[-1] == fw.size - 1:
+        settling = math.inf
+    else:
+        settling = float(tw[outside[-1] + 1] - t_step_s)
+    tail = fw[int((1.0 - tail_fraction) * fw.size) :]
+    peak = float(np.max(fw)) if step > 0 else float(np.min(fw))
+    return StepMetrics(rise, overshoot, settling, float(np.mean(tail) - force_after_N), peak)

@@ -1,0 +1,124 @@
+"""Fixed-rate closed-loop simulation: controller + pneumatic cylinder + environment.
+
+The controller runs at its rate; between samples the linear plant is integrated exactly (zero
+order hold on the valve command and on k_e y_e; `LinearPlant.discretize`). Contact is decided
+at each sample: a contact that starts or ends inside a sample is seen at the next one (at
+1 kHz and piston speeds of mm/s, a few µm). The piston stops at the ends of its stroke.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from force_control import _control_law as law
+from force_control._validation import check_number
+from force_control.environment import Environment
+from force_control.force_controller import ControllerConfig, ForceController
+from force_control.pneumatic_plant import LinearPlant, build_stated_model
+from force_control.profile import Profile
+
+__all__ = ["ForceTrace", "simulate"]
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class ForceTrace:
+    """One simulated run, one entry per controller sample (the columns of force.csv)."""
+
+    t_s: FloatArray
+    f_desired_N: FloatArray
+    f_contact_N: FloatArray
+    f_measured_N: FloatArray
+    y_piston_m: FloatArray
+    u_valve_V: FloatArray
+    k_e_true_N_per_m: FloatArray
+    k_e_hat_N_per_m: FloatArray
+    y_e_true_m: FloatArray
+    y_e_hat_m: FloatArray
+    y_reference_m: FloatArray
+    runtime_s: float
+
+    @property
+    def force_error_N(self) -> FloatArray:
+        """F_contact - F_desired [N]."""
+        return self.f_contact_N - self.f_desired_N
+
+
+def simulate(
+    config: ControllerConfig,
+    setpoint: Profile,
+    environment: Environment,
+    duration_s: float,
+    *,
+    plant: LinearPlant | None = None,
+    initial_position_m: float = 0.0,
+) -> ForceTrace:
+    """Run the closed loop for `duration_s` at the controller's rate.
+
+    Args:
+        config: The controller (its sensor settings give the measurement noise).
+        setpoint: F_d(t) [N].
+        environment: k_e(t) [N/m], y_e(t) [m].
+        duration_s: Length of the run [s].
+        plant: The cylinder that is simulated; default: the stated model (§2.5).
+        initial_position_m: Piston position at t = 0, at rest [m].
+
+    Returns:
+        The trace, one row per controller sample.
+    """
+    duration = check_number("duration_s", duration_s, 0.0, 1e6, "s", low_open=True)
+    check_number("initial_position_m", initial_position_m, 0.0, config.stroke_m, "m")
+    plant = build_stated_model() if plant is None else plant
+    dt = config.dt_s
+    n = round(duration / dt)
+    t = np.arange(n) * dt
+    k_e = environment.stiffness.sample(t)
+    y_e = environment.position.sample(t)
+    f_d = setpoint.sample(t)
+    values, mode = np.unique(k_e, return_inverse=True)
+    ad = np.empty((values.size + 1, 3, 3))
+    bd = np.empty((values.size + 1, 3, 2))
+    ad[0], bd[0] = plant.discretize(dt, 0.0)
+    for i, value in enumerate(values):
+        ad[i + 1], bd[i + 1] = plant.discretize(dt, float(value))
+    mode = (mode + 1).astype(np.int64)
+    rng = np.random.default_rng(config.sensor.seed)
+    noise = config.sensor.noise_rms_N * rng.standard_normal(n)
+    controller = ForceController(config)
+    controller.reset(initial_position_m)
+    out = np.empty((n, 7))
+    start = time.perf_counter()
+    law.run_linear_loop(
+        controller.parameters,
+        controller.state,
+        ad,
+        bd,
+        mode,
+        k_e,
+        y_e,
+        f_d,
+        noise,
+        np.array([initial_position_m, 0.0, 0.0]),
+        config.stroke_m,
+        out,
+    )
+    runtime = time.perf_counter() - start
+    return ForceTrace(
+        t_s=t,
+        f_desired_N=np.minimum(np.maximum(f_d, 0.0), config.force_limit_N),
+        f_contact_N=out[:, 0],
+        f_measured_N=out[:, 1],
+        y_piston_m=out[:, 2],
+        u_valve_V=out[:, 3],
+        k_e_true_N_per_m=k_e,
+        k_e_hat_N_per_m=out[:, 4],
+        y_e_true_m=y_e,
+        y_e_hat_m=out[:, 5],
+        y_reference_m=out[:, 6],
+        runtime_s=runtime,
+    )
