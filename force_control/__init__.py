@@ -12,6 +12,7 @@ from force_control.force_controller import (
 from force_control.force_sensor import ForceSensorParams
 from force_control.impedance import LAWS, ImpedanceParams, compute_steady_state_force
 from force_control.metrics import StepMetrics, compute_step_metrics
+from force_control.nonlinear_plant import NonlinearPlantParams, integrate_open_loop, linearize
 from force_control.pneumatic_plant import (
     STATED_MODEL_COEFFICIENTS,
     LinearPlant,
@@ -23,6 +24,7 @@ from force_control.pneumatic_plant import (
 )
 from force_control.position_loop import PositionLoopParams
 from force_control.profile import Profile
+from force_control.scenario import ForceScenario, StepSpec, load_scenario, parse_scenario
 from force_control.simulation import ForceTrace, simulate
 
 __all__ = [
@@ -34,18 +36,21 @@ __all__ = [
     "Environment",
     "ForceControlError",
     "ForceController",
+    "ForceScenario",
     "ForceSensorParams",
     "ForceTrace",
     "ImpedanceController",
     "ImpedanceParams",
     "LinearPlant",
     "ModelComparison",
+    "NonlinearPlantParams",
     "PneumaticParams",
     "PositionLoopParams",
     "Profile",
     "ScenarioError",
     "SimulationError",
     "StepMetrics",
+    "StepSpec",
     "build_stated_model",
     "build_table_model",
     "compare_models",
@@ -53,5 +58,9 @@ __all__ = [
     "compute_lyapunov_function",
     "compute_steady_state_force",
     "compute_step_metrics",
+    "integrate_open_loop",
+    "linearize",
+    "load_scenario",
+    "parse_scenario",
     "simulate",
 ]

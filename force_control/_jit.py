@@ -17,8 +17,14 @@ except ImportError:  # pragma: no cover
     HAVE_NUMBA = False
 
 
-def njit(function: Callable[..., Any]) -> Callable[..., Any]:
-    """Compile `function` with numba (cached, no Python objects) if numba is available."""
-    if HAVE_NUMBA:
-        return _njit(cache=True, nogil=True)(function)
-    return function
+def njit(function: Callable[..., Any] | None = None, *, cache: bool = True) -> Any:
+    """Compile `function` with numba (no Python objects) if numba is available.
+
+    numba's on-disk cache is only invalidated by changes to the function's own file, not to
+    the functions it calls: kernels that call across files must say `cache=False`.
+    """
+
+    def decorate(f: Callable[..., Any]) -> Callable[..., Any]:
+        return _njit(cache=cache, nogil=True)(f) if HAVE_NUMBA else f
+
+    return decorate if function is None else decorate(function)

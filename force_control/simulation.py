@@ -18,10 +18,14 @@ from force_control import _control_law as law
 from force_control._validation import check_number
 from force_control.environment import Environment
 from force_control.force_controller import ControllerConfig, ForceController
+from force_control.nonlinear_plant import NonlinearPlantParams, run_nonlinear_loop
 from force_control.pneumatic_plant import LinearPlant, build_stated_model
 from force_control.profile import Profile
 
-__all__ = ["ForceTrace", "simulate"]
+__all__ = ["NONLINEAR_SUBSTEPS", "ForceTrace", "simulate"]
+
+NONLINEAR_SUBSTEPS = 20
+"""RK4 steps of the nonlinear plant per controller sample (converged: see the tests)."""
 
 FloatArray = NDArray[np.float64]
 
@@ -55,7 +59,7 @@ def simulate(
     environment: Environment,
     duration_s: float,
     *,
-    plant: LinearPlant | None = None,
+    plant: LinearPlant | NonlinearPlantParams | None = None,
     initial_position_m: float = 0.0,
 ) -> ForceTrace:
     """Run the closed loop for `duration_s` at the controller's rate.
@@ -65,7 +69,8 @@ def simulate(
         setpoint: F_d(t) [N].
         environment: k_e(t) [N/m], y_e(t) [m].
         duration_s: Length of the run [s].
-        plant: The cylinder that is simulated; default: the stated model (§2.5).
+        plant: The cylinder that is simulated: a linear plant (exact ZOH), or the nonlinear
+            model (RK4, 20 steps per sample); default: the stated model (§2.5).
         initial_position_m: Piston position at t = 0, at rest [m].
 
     Returns:
@@ -80,33 +85,49 @@ def simulate(
     k_e = environment.stiffness.sample(t)
     y_e = environment.position.sample(t)
     f_d = setpoint.sample(t)
-    values, mode = np.unique(k_e, return_inverse=True)
-    ad = np.empty((values.size + 1, 3, 3))
-    bd = np.empty((values.size + 1, 3, 2))
-    ad[0], bd[0] = plant.discretize(dt, 0.0)
-    for i, value in enumerate(values):
-        ad[i + 1], bd[i + 1] = plant.discretize(dt, float(value))
-    mode = (mode + 1).astype(np.int64)
     rng = np.random.default_rng(config.sensor.seed)
     noise = config.sensor.noise_rms_N * rng.standard_normal(n)
     controller = ForceController(config)
     controller.reset(initial_position_m)
     out = np.empty((n, 7))
-    start = time.perf_counter()
-    law.run_linear_loop(
-        controller.parameters,
-        controller.state,
-        ad,
-        bd,
-        mode,
-        k_e,
-        y_e,
-        f_d,
-        noise,
-        np.array([initial_position_m, 0.0, 0.0]),
-        config.stroke_m,
-        out,
-    )
+    if isinstance(plant, NonlinearPlantParams):
+        x0 = np.array([initial_position_m, 0.0, plant.operating_pressure_Pa(0.0)])
+        start = time.perf_counter()
+        run_nonlinear_loop(
+            plant.build_vector(),
+            controller.parameters,
+            controller.state,
+            k_e,
+            y_e,
+            f_d,
+            noise,
+            x0,
+            dt,
+            NONLINEAR_SUBSTEPS,
+            out,
+        )
+    else:
+        values, mode = np.unique(k_e, return_inverse=True)
+        ad = np.empty((values.size + 1, 3, 3))
+        bd = np.empty((values.size + 1, 3, 2))
+        ad[0], bd[0] = plant.discretize(dt, 0.0)
+        for i, value in enumerate(values):
+            ad[i + 1], bd[i + 1] = plant.discretize(dt, float(value))
+        start = time.perf_counter()
+        law.run_linear_loop(
+            controller.parameters,
+            controller.state,
+            ad,
+            bd,
+            (mode + 1).astype(np.int64),
+            k_e,
+            y_e,
+            f_d,
+            noise,
+            np.array([initial_position_m, 0.0, 0.0]),
+            config.stroke_m,
+            out,
+        )
     runtime = time.perf_counter() - start
     return ForceTrace(
         t_s=t,
