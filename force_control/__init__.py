@@ -11,7 +11,12 @@ from force_control.force_controller import (
 )
 from force_control.force_sensor import ForceSensorParams
 from force_control.impedance import LAWS, ImpedanceParams, compute_steady_state_force
-from force_control.metrics import StepMetrics, compute_step_metrics
+from force_control.metrics import (
+    ForceErrorStatistics,
+    StepMetrics,
+    compute_force_error_statistics,
+    compute_step_metrics,
+)
 from force_control.nonlinear_plant import NonlinearPlantParams, integrate_open_loop, linearize
 from force_control.pneumatic_plant import (
     STATED_MODEL_COEFFICIENTS,
@@ -36,6 +41,7 @@ __all__ = [
     "Environment",
     "ForceControlError",
     "ForceController",
+    "ForceErrorStatistics",
     "ForceScenario",
     "ForceSensorParams",
     "ForceTrace",
@@ -55,6 +61,7 @@ __all__ = [
     "build_table_model",
     "compare_models",
     "compute_contact_force",
+    "compute_force_error_statistics",
     "compute_lyapunov_function",
     "compute_steady_state_force",
     "compute_step_metrics",

@@ -6,8 +6,10 @@ The index constants name the slots; `ControllerConfig.build_parameter_vector` fi
 
 One step, at the controller rate (paper Fig. 10):
 1. force sensor low-pass, contact detection;
-2. adaptive estimate of k_e and y_e (exact rank-one update of Eq. 26–28, see
-   `adaptive_impedance.py`), projected onto [k_min, k_max];
+2. adaptive estimate of k_e and y_e (exact rank-one update of Eq. 26–28 with the regressor's
+   origin where contact began, see `adaptive_impedance.py`), projected onto [k_min, k_max];
+   at contact onset y_e_hat is re-anchored at the contact and the shaped setpoint restarts
+   from the measured force;
 3. target position y_d = y_e_hat + F_d / k_e_hat (Eq. 25), or the fixed y_d of an ordinary
    impedance controller;
 4. impedance filter m_d y_f'' + b_d y_f' + k_d y_f = e (Eq. 16), exact zero-order hold, driven
@@ -66,7 +68,7 @@ N_PARAMS = 49
 
 # ---- state slots ------------------------------------------------------------------------
 S_K_HAT = 0
-S_KY_HAT = 1  # k_e_hat * y_e_hat, the estimator's second coordinate
+S_KY_HAT = 1  # k_e_hat (y_e_hat - y_0), the estimator's second coordinate
 S_Y_F = 2
 S_V_F = 3
 S_F_FILT = 4
@@ -81,7 +83,9 @@ S_E_HAT = 12  # last estimator residual F_hat - F [N]
 S_F_S = 13  # shaped setpoint and its rate
 S_DF_S = 14
 S_T_LOST = 15  # time since contact was lost [s]; < 0 before the first contact
-N_STATE = 16
+S_CONTACT_PREV = 16
+S_Y_0 = 17  # origin of the estimator's regressor (where contact began) [m]
+N_STATE = 18
 
 
 @njit
@@ -90,7 +94,7 @@ def reset_state(p: np.ndarray, s: np.ndarray, k_hat0: float, y_hat0: float, y0: 
     for i in range(N_STATE):
         s[i] = 0.0
     s[S_K_HAT] = k_hat0
-    s[S_KY_HAT] = k_hat0 * y_hat0
+    s[S_KY_HAT] = k_hat0 * y_hat0  # with y_0 = 0 until the first contact
     s[S_X1] = y0
     s[S_Y_R] = y0
     s[S_Y_D] = y0
@@ -113,27 +117,46 @@ def controller_step(
     w = p[P_SHAPE_W]
     if w > 0.0:
         # Setpoint shaping: F_s'' = w^2 (F_d - F_s) - 2 w F_s' (semi-implicit Euler, w dt << 1).
+        # It starts from the measured force when contact begins, so that a new surface is
+        # loaded gradually while the estimator learns its stiffness.
         if s[S_F_S] < 0.0:
             s[S_F_S] = f_d
+        if p[P_ADAPTIVE] > 0.5 and contact and s[S_CONTACT_PREV] < 0.5:
+            s[S_F_S] = min(f, f_d)
+            s[S_DF_S] = 0.0
         s[S_DF_S] += dt * (w * w * (f_d - s[S_F_S]) - 2.0 * w * s[S_DF_S])
         s[S_F_S] += dt * s[S_DF_S]
         f_d = s[S_F_S]
     # 2. estimator (frozen out of contact, where F = k_e (y - y_e) does not hold)
     y = y_measured
+    onset = p[P_ADAPTIVE] > 0.5 and contact and s[S_CONTACT_PREV] < 0.5
+    if onset:
+        # Contact begins: the surface is here, whatever the estimate said before a lift-off.
+        # The regressor's origin moves here too (F = k_e (y - y_0) - k_e (y_e - y_0)), so
+        # that it varies as much as the data do and k_e is as observable as they allow.
+        s[S_Y_0] = y
+        s[S_KY_HAT] = -f
+    s[S_CONTACT_PREV] = 1.0 if contact else 0.0
     if p[P_ADAPTIVE] > 0.5 and contact:
         k_hat = s[S_K_HAT]
-        e = k_hat * y - s[S_KY_HAT] - f  # F_hat - F, Eq. 26
-        c = p[P_ETA1] * y * y + p[P_ETA2]
+        dy = y - s[S_Y_0]
+        e = k_hat * dy - s[S_KY_HAT] - f  # F_hat - F, Eq. 26
+        c = p[P_ETA1] * dy * dy + p[P_ETA2]
         gain = -math.expm1(-c * dt) / c  # exact flow of phi' = -Pi^-1 h h^T phi over dt
-        k_hat -= p[P_ETA1] * y * e * gain
+        k_hat -= p[P_ETA1] * dy * e * gain
         s[S_KY_HAT] += p[P_ETA2] * e * gain
-        s[S_K_HAT] = min(max(k_hat, p[P_K_MIN]), p[P_K_MAX])
+        k_clamped = min(max(k_hat, p[P_K_MIN]), p[P_K_MAX])
+        s[S_K_HAT] = k_clamped
         s[S_E_HAT] = e
     k_hat = s[S_K_HAT]
-    y_hat = s[S_KY_HAT] / k_hat
+    y_hat = s[S_Y_0] + s[S_KY_HAT] / k_hat
     # 3. target position
     y_d = y_hat + f_d / k_hat if p[P_ADAPTIVE] > 0.5 else p[P_Y_D_FIXED]  # Eq. 25
     s[S_Y_D] = y_d
+    if onset:
+        # Keep the reference continuous across the target's jump at the new anchor.
+        s[S_Y_F] = s[S_Y_R] - y_d
+        s[S_V_F] = 0.0
     # 4. impedance filter
     e_imp = (f_d - f) if p[P_LAW] < 0.5 else -f
     if p[P_NORMALISE] > 0.5:
@@ -227,8 +250,9 @@ def run_linear_loop(
         out[k, 2] = x1
         out[k, 3] = u
         out[k, 4] = s[S_K_HAT]
-        out[k, 5] = s[S_KY_HAT] / s[S_K_HAT]
+        out[k, 5] = s[S_Y_0] + s[S_KY_HAT] / s[S_K_HAT]
         out[k, 6] = s[S_Y_R]
+        out[k, 7] = s[S_Y_0]
         m = mode[k] if in_contact else 0
         w = k_e[k] * y_e[k] if in_contact else 0.0
         n1 = (

@@ -28,9 +28,17 @@ diagonal this is the projection in the V metric onto a box that holds the true k
 cannot increase V. The estimator is frozen while the measured force is below the contact
 threshold, where the contact model does not hold.
 
+Origin of y. The paper's y is measured from an arbitrary zero; the law is the same with
+y - y_0 in place of y and (k_e_hat, k_e_hat (y_e_hat - y_0)) as coordinates. We put y_0 where
+contact begins (and re-anchor y_e_hat there, F_hat = F), so that the regressor varies as much
+as the data do: with y_0 = 0 the k direction sees only (dy / y)^2 of the excitation and
+k_e_hat hardly moves, which is what the paper's eta1 = 300 shows.
+
 Identifiability: at a constant force only k_e (y - y_e) is seen, so (k_e_hat, y_e_hat) may
 settle anywhere on the line k_e_hat (y - y_e_hat) = F, not at the true values; the force
-error still goes to zero. Steps of F_d (a changing y) make both estimates converge.
+error still goes to zero. V only falls by 2 * integral (F_hat - F)^2 dt, so a fast estimator
+that keeps F_hat close to F learns little more from later setpoint steps; what it learns of
+k_e comes from the loading transients (contact, stiffness changes), where y moves.
 """
 
 from __future__ import annotations
@@ -58,7 +66,7 @@ class AdaptiveParams:
         contact_threshold_N: Below this filtered force the estimator is frozen [N].
     """
 
-    eta1: float = 3.0e7
+    eta1: float = 3.0e8
     eta2: float = 200.0
     initial_stiffness_N_per_m: float = 3000.0
     initial_position_m: float = 0.005

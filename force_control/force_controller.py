@@ -208,7 +208,7 @@ class ForceController:
     @property
     def position_estimate_m(self) -> float:
         """y_e_hat [m]."""
-        return float(self.state[law.S_KY_HAT] / self.state[law.S_K_HAT])
+        return float(self.state[law.S_Y_0] + self.state[law.S_KY_HAT] / self.state[law.S_K_HAT])
 
     @property
     def reference_position_m(self) -> float:

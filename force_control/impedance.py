@@ -46,8 +46,8 @@ class ImpedanceParams:
             at its target (the surface is most likely where it was), then searches [s].
     """
 
-    mass: float = 20.0
-    damping: float = 2000.0
+    mass: float = 5.0
+    damping: float = 300.0
     stiffness: float = 6000.0
     law: str = "force_error"
     target_position_m: float = 0.01

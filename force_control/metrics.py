@@ -17,7 +17,12 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-__all__ = ["StepMetrics", "compute_step_metrics"]
+__all__ = [
+    "ForceErrorStatistics",
+    "StepMetrics",
+    "compute_force_error_statistics",
+    "compute_step_metrics",
+]
 
 
 class StepMetrics(NamedTuple):
@@ -70,3 +75,41 @@ def compute_step_metrics(
     tail = fw[int((1.0 - tail_fraction) * fw.size) :]
     peak = float(np.max(fw)) if step > 0 else float(np.min(fw))
     return StepMetrics(rise, overshoot, settling, float(np.mean(tail) - force_after_N), peak)
+
+
+class ForceErrorStatistics(NamedTuple):
+    """Force error F_contact - F_desired over the samples in contact (or all given) [N]."""
+
+    mean_N: float
+    rms_N: float
+    max_abs_N: float
+    time_outside_band_s: float
+    band_N: float
+    peak_force_N: float
+    safety_margin_N: float
+
+
+def compute_force_error_statistics(
+    force_N: ArrayLike,
+    desired_N: ArrayLike,
+    dt_s: float,
+    *,
+    band_N: float = 1.0,
+    force_limit_N: float = 50.0,
+) -> ForceErrorStatistics:
+    """Mean, rms and max |error|, time outside +-band, and the margin to the safety limit."""
+    f = np.asarray(force_N, dtype=float)
+    error = f - np.asarray(desired_N, dtype=float)
+    if error.size == 0:
+        nan = float("nan")
+        return ForceErrorStatistics(nan, nan, nan, 0.0, band_N, nan, nan)
+    peak = float(np.max(f))
+    return ForceErrorStatistics(
+        mean_N=float(np.mean(error)),
+        rms_N=float(np.sqrt(np.mean(error**2))),
+        max_abs_N=float(np.max(np.abs(error))),
+        time_outside_band_s=float(np.count_nonzero(np.abs(error) > band_N) * dt_s),
+        band_N=band_N,
+        peak_force_N=peak,
+        safety_margin_N=force_limit_N - peak,
+    )

@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from force_control._control_law import S_K_HAT, S_KY_HAT, S_Y_R, controller_step
+from force_control._control_law import S_K_HAT, S_KY_HAT, S_Y_0, S_Y_R, controller_step
 from force_control._jit import njit
 from force_control._validation import check_number
 from force_control.pneumatic_plant import (
@@ -326,6 +326,7 @@ def run_nonlinear_loop(
         out[k, 2] = x[0]
         out[k, 3] = u
         out[k, 4] = s[S_K_HAT]
-        out[k, 5] = s[S_KY_HAT] / s[S_K_HAT]
+        out[k, 5] = s[S_Y_0] + s[S_KY_HAT] / s[S_K_HAT]
         out[k, 6] = s[S_Y_R]
+        out[k, 7] = s[S_Y_0]
         _rk4_steps(c, x, u, k_e[k], y_e[k], dt / n_sub, n_sub)

@@ -45,6 +45,7 @@ class ForceTrace:
     y_e_true_m: FloatArray
     y_e_hat_m: FloatArray
     y_reference_m: FloatArray
+    estimator_origin_m: FloatArray
     runtime_s: float
 
     @property
@@ -89,7 +90,7 @@ def simulate(
     noise = config.sensor.noise_rms_N * rng.standard_normal(n)
     controller = ForceController(config)
     controller.reset(initial_position_m)
-    out = np.empty((n, 7))
+    out = np.empty((n, 8))
     if isinstance(plant, NonlinearPlantParams):
         x0 = np.array([initial_position_m, 0.0, plant.operating_pressure_Pa(0.0)])
         start = time.perf_counter()
@@ -141,5 +142,6 @@ def simulate(
         y_e_true_m=y_e,
         y_e_hat_m=out[:, 5],
         y_reference_m=out[:, 6],
+        estimator_origin_m=out[:, 7],
         runtime_s=runtime,
     )

@@ -1,12 +1,16 @@
-"""The `polishplan` command line (design.md, "Contracts other tools read")."""
+"""The `polishplan` command line (design.md, "Contracts other tools read").
+
+Exit codes: 0 ok, 1 the job ran but a check failed (limits, force bound), 2 bad input.
+"""
 
 from __future__ import annotations
 
 import argparse
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
-__all__ = ["main"]
+__all__ = ["EXIT_BAD_INPUT", "EXIT_CHECK_FAILED", "EXIT_OK", "main"]
 
 EXIT_OK = 0
 EXIT_CHECK_FAILED = 1
@@ -18,20 +22,83 @@ def _build_parser() -> argparse.ArgumentParser:
         prog="polishplan",
         description="Offline programming for the 5-DOF hybrid optical polishing robot.",
     )
-    sub = parser.add_subparsers(dest="command", required=True)
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     run = sub.add_parser("run", help="plan, simulate and export a polishing job")
     run.add_argument("job", nargs="?", help="job file (TOML); default: the aluminium plate")
     run.add_argument("--out", default="out", help="output folder (default: ./out)")
     run.add_argument("--preview", action="store_true", help="open the live meshcat viewer")
+    force = sub.add_parser("force", help="run one force-control scenario (no robot)")
+    force.add_argument("scenario", help="scenario file (TOML), e.g. examples/force/*.toml")
+    force.add_argument("--out", default="out", help="output folder (default: ./out)")
+    check = sub.add_parser("check-program", help="verify an exported motion program")
+    check.add_argument("program", help="program file (.pmc)")
+    check.add_argument("--robot", help="robot geometry file (default: the built-in robot)")
+    view = sub.add_parser("view", help="serve a finished run's preview")
+    view.add_argument("directory", help="output folder of a run")
     return parser
+
+
+def _print_table(rows: Sequence[tuple[str, str]]) -> None:
+    width = max(len(name) for name, _ in rows)
+    for name, value in rows:
+        print(f"  {name:<{width}}  {value}")
+
+
+def _command_force(args: argparse.Namespace) -> int:
+    from process.force_run import run_force_scenario
+
+    print(f"polishplan force: simulating {args.scenario}", flush=True)
+    result = run_force_scenario(args.scenario, args.out)
+    report = result.report
+    stats = report["force_error_in_contact"]
+    rows = [
+        ("scenario", report["scenario"]),
+        ("duration", f"{report['duration_s']:.3f} s at {report['rate_hz']:.0f} Hz"),
+        (
+            "force error mean / rms / max",
+            f"{stats['mean_N']:+.3f} / {stats['rms_N']:.3f} / {stats['max_abs_N']:.3f} N",
+        ),
+        ("time outside ±1 N", f"{stats['time_outside_band_s']:.3f} s"),
+        (
+            "peak force / margin",
+            f"{stats['peak_force_N']:.2f} N / {stats['safety_margin_N']:.2f} N",
+        ),
+    ]
+    for step in report["steps"]:
+        rows.append(
+            (
+                f"step {step['from_N']:g} -> {step['to_N']:g} N at {step['t_s']:g} s",
+                f"rise {step['rise_time_s']:.3f} s, overshoot {step['overshoot_percent']:.1f} %, "
+                f"settling {step['settling_time_s']:.3f} s",
+            )
+        )
+    rows.append(("outputs", str(Path(args.out) / "{force.csv, force.png, report.json}")))
+    _print_table(rows)
+    if not result.passed:
+        print("polishplan force: the contact force exceeded the safety limit", file=sys.stderr)
+        return EXIT_CHECK_FAILED
+    return EXIT_OK
+
+
+def _not_yet(name: str, issue: int) -> int:
+    print(f"polishplan {name}: not implemented yet (issue {issue})", file=sys.stderr)
+    return EXIT_CHECK_FAILED
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the `polishplan` console script; returns the exit code."""
-    parser = _build_parser()
-    args = parser.parse_args(argv)
-    print(f"polishplan {args.command}: not implemented yet", file=sys.stderr)
-    return EXIT_CHECK_FAILED
+    args = _build_parser().parse_args(argv)
+    try:
+        if args.command == "force":
+            return _command_force(args)
+        if args.command == "run":
+            return _not_yet("run", 5)
+        if args.command == "check-program":
+            return _not_yet("check-program", 5)
+        return _not_yet("view", 6)
+    except ValueError as exc:  # every bad-input error of the packages subclasses ValueError
+        print(f"polishplan {args.command}: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
 
 
 if __name__ == "__main__":

@@ -1,0 +1,17 @@
+"""Errors raised by the process run."""
+
+from __future__ import annotations
+
+__all__ = ["JobError", "OutputError", "ProcessError"]
+
+
+class ProcessError(Exception):
+    """Base class of every error of `process`."""
+
+
+class JobError(ProcessError, ValueError):
+    """A job file is malformed: names the key path, the value, the allowed range and unit."""
+
+
+class OutputError(ProcessError):
+    """The outputs could not be written."""

@@ -1,0 +1,82 @@
+"""PNG plots of a run (matplotlib, imported here only, headless)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from force_control import ForceTrace
+
+__all__ = ["plot_force", "plot_force_comparison"]
+
+
+def _stiffness_changes(trace: ForceTrace) -> np.ndarray:
+    k = trace.k_e_true_N_per_m
+    return trace.t_s[1:][np.abs(np.diff(k)) > 1e-9 * np.max(np.abs(k))]
+
+
+def plot_force(trace: ForceTrace, path: str | Path, *, title: str, band_N: float = 1.0) -> None:
+    """Desired and contact force, the +-band, k_e changes, and k_e_hat on a second axis."""
+    fig, ax = plt.subplots(figsize=(10, 5), dpi=110)
+    t = trace.t_s
+    ax.fill_between(
+        t,
+        trace.f_desired_N - band_N,
+        trace.f_desired_N + band_N,
+        color="tab:green",
+        alpha=0.15,
+        label=f"desired ± {band_N:g} N",
+    )
+    ax.plot(t, trace.f_desired_N, color="tab:red", lw=1.2, label="desired force")
+    ax.plot(t, trace.f_contact_N, color="tab:blue", lw=1.0, label="contact force")
+    for i, t_change in enumerate(_stiffness_changes(trace)[:20]):
+        ax.axvline(t_change, color="grey", ls="--", lw=0.8, label="k_e changes" if i == 0 else None)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("force [N]")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    right = ax.twinx()
+    right.plot(t, trace.k_e_true_N_per_m, color="black", lw=0.8, alpha=0.6, label="k_e true")
+    right.plot(t, trace.k_e_hat_N_per_m, color="tab:orange", lw=1.0, label="k_e estimate")
+    right.set_ylabel("stiffness [N/m]")
+    lines = ax.get_legend_handles_labels()
+    more = right.get_legend_handles_labels()
+    ax.legend(lines[0] + more[0], lines[1] + more[1], loc="lower right", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def plot_force_comparison(
+    traces: Sequence[ForceTrace],
+    labels: Sequence[str],
+    path: str | Path,
+    *,
+    title: str,
+    show_position: bool = True,
+) -> None:
+    """Several runs on one figure: force (and piston position) against time."""
+    rows = 2 if show_position else 1
+    fig, axes = plt.subplots(rows, 1, figsize=(9, 3.6 * rows), dpi=110, sharex=True, squeeze=False)
+    for trace, label in zip(traces, labels, strict=True):
+        axes[0, 0].plot(trace.t_s, trace.f_contact_N, lw=1.1, label=label)
+        if show_position:
+            axes[1, 0].plot(trace.t_s, 1e3 * trace.y_reference_m, lw=1.1, label=label)
+    axes[0, 0].plot(traces[0].t_s, traces[0].f_desired_N, "k--", lw=0.9, label="desired")
+    axes[0, 0].set_ylabel("contact force [N]")
+    axes[0, 0].set_title(title)
+    axes[0, 0].legend(fontsize=8)
+    axes[0, 0].grid(alpha=0.3)
+    if show_position:
+        axes[1, 0].set_ylabel("piston reference y_r [mm]")
+        axes[1, 0].grid(alpha=0.3)
+    axes[-1, 0].set_xlabel("time [s]")
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
