@@ -64,7 +64,8 @@ P_BO = 38
 P_LO = 44
 P_SHAPE_W = 47  # setpoint shaping: critically damped 2nd order at this bandwidth (0: off)
 P_SEARCH_DELAY = 48  # after a loss of contact, hold this long before searching [s]
-N_PARAMS = 49
+P_ANCHOR = 49  # 1: re-anchor the estimator where contact begins (0: the paper's fixed origin)
+N_PARAMS = 50
 
 # ---- state slots ------------------------------------------------------------------------
 S_K_HAT = 0
@@ -121,7 +122,7 @@ def controller_step(
         # loaded gradually while the estimator learns its stiffness.
         if s[S_F_S] < 0.0:
             s[S_F_S] = f_d
-        if p[P_ADAPTIVE] > 0.5 and contact and s[S_CONTACT_PREV] < 0.5:
+        if p[P_ADAPTIVE] > 0.5 and p[P_ANCHOR] > 0.5 and contact and s[S_CONTACT_PREV] < 0.5:
             s[S_F_S] = min(f, f_d)
             s[S_DF_S] = 0.0
         s[S_DF_S] += dt * (w * w * (f_d - s[S_F_S]) - 2.0 * w * s[S_DF_S])
@@ -129,7 +130,7 @@ def controller_step(
         f_d = s[S_F_S]
     # 2. estimator (frozen out of contact, where F = k_e (y - y_e) does not hold)
     y = y_measured
-    onset = p[P_ADAPTIVE] > 0.5 and contact and s[S_CONTACT_PREV] < 0.5
+    onset = p[P_ADAPTIVE] > 0.5 and p[P_ANCHOR] > 0.5 and contact and s[S_CONTACT_PREV] < 0.5
     if onset:
         # Contact begins: the surface is here, whatever the estimate said before a lift-off.
         # The regressor's origin moves here too (F = k_e (y - y_0) - k_e (y_e - y_0)), so

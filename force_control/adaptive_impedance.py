@@ -64,6 +64,8 @@ class AdaptiveParams:
         min_stiffness_N_per_m: Lower bound of k_e_hat [N/m].
         max_stiffness_N_per_m: Upper bound of k_e_hat [N/m].
         contact_threshold_N: Below this filtered force the estimator is frozen [N].
+        anchor_at_contact: Put the regressor's origin and y_e_hat where contact begins (see
+            the module docstring); false keeps the paper's fixed origin y = 0.
     """
 
     eta1: float = 3.0e8
@@ -73,6 +75,7 @@ class AdaptiveParams:
     min_stiffness_N_per_m: float = 200.0
     max_stiffness_N_per_m: float = 1.0e6
     contact_threshold_N: float = 1.0
+    anchor_at_contact: bool = True
 
     def __post_init__(self) -> None:
         check_number("adaptive.eta1", self.eta1, 0.0, math.inf, "1/(m^2 s)")
@@ -97,6 +100,10 @@ class AdaptiveParams:
         )
         check_number("adaptive.initial_position_m", self.initial_position_m, -1.0, 1.0, "m")
         check_number("adaptive.contact_threshold_N", self.contact_threshold_N, 0.0, 1000.0, "N")
+        if not isinstance(self.anchor_at_contact, bool):
+            raise ScenarioError(
+                f"adaptive.anchor_at_contact = {self.anchor_at_contact!r}: must be true or false"
+            )
         if self.eta1 == 0.0 and self.eta2 == 0.0:
             raise ScenarioError("adaptive.eta1 = adaptive.eta2 = 0: at least one must be > 0")
 

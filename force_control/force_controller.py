@@ -99,6 +99,7 @@ class ControllerConfig:
             p[law.P_K_MIN] = adaptive.min_stiffness_N_per_m
             p[law.P_K_MAX] = adaptive.max_stiffness_N_per_m
             p[law.P_CONTACT_N] = adaptive.contact_threshold_N
+            p[law.P_ANCHOR] = 1.0 if adaptive.anchor_at_contact else 0.0
         else:
             p[law.P_K_MIN] = p[law.P_K_MAX] = imp.nominal_stiffness_N_per_m
             p[law.P_CONTACT_N] = 1.0
