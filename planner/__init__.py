@@ -1,1 +1,61 @@
-"""planner."""
+"""Path planning: workpiece, circle-line-circle path, IK, toppra time law, ruckig moves."""
+
+from planner.circle_line_circle import DIRECTIONS, CircleLineCircleParams, build_circle_line_circle
+from planner.exceptions import (
+    JerkLimitedMotionError,
+    LimitViolationError,
+    PathError,
+    PlannerError,
+    TimeParameterizationError,
+    WorkpieceError,
+)
+from planner.planar_path import Arc, Blend, Line, PlanarPath, blend_corners
+from planner.planner_limits import PlannerLimits
+from planner.polishing_planner import (
+    PlanResult,
+    UnreachablePathError,
+    plan_polishing,
+    verify_trajectory,
+)
+from planner.tool_path import ToolPath, ToolPoses
+from planner.trajectory import SEGMENTS, Trajectory
+from planner.workpiece import (
+    FlatPlate,
+    MeshWorkpiece,
+    Placement,
+    SphericalMirror,
+    SurfacePoints,
+    Workpiece,
+)
+
+__all__ = [
+    "DIRECTIONS",
+    "SEGMENTS",
+    "Arc",
+    "Blend",
+    "CircleLineCircleParams",
+    "FlatPlate",
+    "JerkLimitedMotionError",
+    "LimitViolationError",
+    "Line",
+    "MeshWorkpiece",
+    "PathError",
+    "Placement",
+    "PlanResult",
+    "PlanarPath",
+    "PlannerError",
+    "PlannerLimits",
+    "SphericalMirror",
+    "SurfacePoints",
+    "TimeParameterizationError",
+    "ToolPath",
+    "ToolPoses",
+    "Trajectory",
+    "UnreachablePathError",
+    "Workpiece",
+    "WorkpieceError",
+    "blend_corners",
+    "build_circle_line_circle",
+    "plan_polishing",
+    "verify_trajectory",
+]

@@ -1,0 +1,96 @@
+"""The paper's §4.2 polishing path: a circle, a line, a second circle (and back, per pass)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from planner._validation import check_number
+from planner.exceptions import PathError
+from planner.planar_path import Arc, Line, PlanarPath, Segment, blend_corners
+
+__all__ = ["DIRECTIONS", "CircleLineCircleParams", "build_circle_line_circle"]
+
+DIRECTIONS = ("ccw", "cw")
+
+
+@dataclass(frozen=True, kw_only=True)
+class CircleLineCircleParams:
+    """Circle (r1) - line - circle (r2) on the workpiece's (u, v) plane.
+
+    Attributes:
+        outer_radius_m: First circle's radius (paper: 150 mm) [m].
+        inner_radius_m: Second circle's radius (paper: 100 mm) [m].
+        outer_centre_m: First circle's centre in the workpiece frame [m].
+        inner_centre_m: Second circle's centre [m]; concentric by default.
+        start_angle_rad: Where the circles start and the line runs (radial if concentric) [rad].
+        direction: "ccw" or "cw" about the workpiece's normal.
+        laps: Full turns on each circle per pass.
+        passes: Repetitions; between passes the line is run back to the first circle.
+        blend_radius_m: Distance from each corner where its G2 blend begins [m].
+    """
+
+    outer_radius_m: float = 0.150
+    inner_radius_m: float = 0.100
+    outer_centre_m: tuple[float, float] = (0.0, 0.0)
+    inner_centre_m: tuple[float, float] | None = None
+    start_angle_rad: float = 0.0
+    direction: str = "ccw"
+    laps: int = 1
+    passes: int = 1
+    blend_radius_m: float = 0.010
+
+    def __post_init__(self) -> None:
+        check_number("path.outer_radius_m", self.outer_radius_m, 0.0, 10.0, "m", low_open=True)
+        check_number("path.inner_radius_m", self.inner_radius_m, 0.0, 10.0, "m", low_open=True)
+        check_number("path.start_angle_rad", self.start_angle_rad, -10.0, 10.0, "rad")
+        check_number("path.blend_radius_m", self.blend_radius_m, 0.0, 1.0, "m", low_open=True)
+        for key in ("outer_centre_m", "inner_centre_m"):
+            value = getattr(self, key)
+            if value is None:
+                continue
+            if len(value) != 2 or not all(math.isfinite(float(x)) for x in value):
+                raise PathError(f"path.{key} = {value!r}: must be 2 finite numbers [m]")
+        if self.direction not in DIRECTIONS:
+            raise PathError(
+                f"path.direction = {self.direction!r}: must be one of {list(DIRECTIONS)}"
+            )
+        for key in ("laps", "passes"):
+            value = getattr(self, key)
+            if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= 10000:
+                raise PathError(f"path.{key} = {value!r}: must be a whole number in [1, 10000]")
+
+    @property
+    def inner_centre(self) -> tuple[float, float]:
+        """The second circle's centre [m]."""
+        return self.outer_centre_m if self.inner_centre_m is None else self.inner_centre_m
+
+
+def _point(centre: tuple[float, float], radius: float, angle: float) -> tuple[float, float]:
+    return (centre[0] + radius * math.cos(angle), centre[1] + radius * math.sin(angle))
+
+
+def build_circle_line_circle(params: CircleLineCircleParams) -> PlanarPath:
+    """The blended, arc-length parameterised path.
+
+    Raises:
+        PathError: The line has zero length, or the blends do not fit.
+    """
+    p = params
+    sign = 1.0 if p.direction == "ccw" else -1.0
+    sweep = sign * 2.0 * math.pi * p.laps
+    outer = Arc(p.outer_centre_m, p.outer_radius_m, p.start_angle_rad, sweep, "outer circle")
+    inner = Arc(p.inner_centre, p.inner_radius_m, p.start_angle_rad, sweep, "inner circle")
+    a = _point(p.outer_centre_m, p.outer_radius_m, p.start_angle_rad)
+    b = _point(p.inner_centre, p.inner_radius_m, p.start_angle_rad)
+    if math.dist(a, b) < 1e-6:
+        raise PathError(
+            f"the line from the outer to the inner circle has length {math.dist(a, b):.3g} m: "
+            "the circles meet at the start angle; use different radii or centres (> 1 µm)"
+        )
+    segments: list[Segment] = []
+    for k in range(p.passes):
+        segments += [outer, Line(a, b, "line in"), inner]
+        if k < p.passes - 1:
+            segments.append(Line(b, a, "line out"))
+    return PlanarPath(blend_corners(segments, p.blend_radius_m))

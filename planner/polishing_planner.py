@@ -1,0 +1,503 @@
+"""Plan a polishing job: IK of the tool path, toppra time law, ruckig approach and retract,
+servo-rate sampling, and verification of every limit at every sample.
+
+Stages and where the actuator coordinates come from:
+- approach: ruckig from the home pose to the clearance point above the path's start, in
+  actuator space; then a straight descent along the surface normal (ruckig on the height,
+  closed-form IK at each sample);
+- polish: the time law s(t) from toppra; at each servo sample the tool pose at s(t) and its
+  closed-form IK, da/ds and d2a/ds2 by central differences of that IK (no interpolation of
+  joint values between sparse samples, which would distort the feed);
+- retract: the reverse of the approach from the path's end.
+Each stage starts and ends at rest with zero acceleration, so position, velocity and
+acceleration are continuous across the joins. If a sample exceeds a speed or acceleration
+limit (toppra enforces them only at its grid points), the offending limit is tightened by
+the excess and the time law recomputed; a trajectory that still exceeds a limit is never
+returned.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from planner.exceptions import LimitViolationError, PathError
+from planner.jerk_limited import compute_jerk_limited_motion
+from planner.planner_limits import PlannerLimits
+from planner.time_parameterization import TimeLaw, compute_time_law
+from planner.tool_path import ToolPath
+from planner.trajectory import SEGMENTS, Trajectory
+from robot_description import HybridRobot, UnreachableError
+
+__all__ = ["PlanResult", "UnreachablePathError", "plan_polishing"]
+
+FloatArray = NDArray[np.float64]
+DERIVATIVE_STEP_M = 1e-4
+"""Step of the central differences of the IK along s [m]."""
+CHECK_STEP_M = 5e-4
+"""Spacing of the reachability check along the path [m]."""
+MAX_TIGHTENINGS = 6
+
+
+class UnreachablePathError(PathError):
+    """Some part of the path is outside the workspace (names the first arc length)."""
+
+
+@dataclass
+class _Piece:
+    """One stage sampled on its own clock (rest at both ends)."""
+
+    name: str
+    duration: float
+    sample: Any  # callable(t local) -> dict of arrays
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    """The trajectory and the planner's figures (report.json's "planner" section)."""
+
+    trajectory: Trajectory
+    report: dict[str, Any] = field(default_factory=dict)
+
+
+def _smoothstep(u: FloatArray) -> FloatArray:
+    u = np.clip(u, 0.0, 1.0)
+    return u * u * (3.0 - 2.0 * u)
+
+
+ACTUATOR_LABELS = ("leg 1", "leg 2", "leg 3", "wrist_1", "wrist_2")
+VELOCITY_UNITS = ("m/s",) * 3 + ("rad/s",) * 2
+ACCELERATION_UNITS = ("m/s^2",) * 3 + ("rad/s^2",) * 2
+
+
+def _check_reachable(robot: HybridRobot, path: ToolPath) -> None:
+    s = np.linspace(0.0, path.length, max(int(path.length / CHECK_STEP_M), 2) + 1)
+    poses = path.evaluate(s)
+    try:
+        robot.compute_inverse_kinematics(poses.tip_position_m, poses.tool_axis)
+    except UnreachableError as exc:
+        i = exc.index
+        raise UnreachablePathError(
+            f"path unreachable from s = {s[i]:.4f} m (tip "
+            f"{np.round(poses.tip_position_m[i], 5).tolist()} m): {str(exc).split(': ', 1)[1]}"
+        ) from exc
+
+
+def _grid(length: float, limits: PlannerLimits) -> FloatArray:
+    ramp = min(limits.ramp_length_m, 0.5 * length)
+    fine = limits.grid_step_m / 10.0
+    n_ramp = max(int(np.ceil(ramp / fine)), 2)
+    n_mid = max(int(np.ceil((length - 2 * ramp) / limits.grid_step_m)), 1)
+    head = np.linspace(0.0, ramp, n_ramp + 1)
+    middle = np.linspace(ramp, length - ramp, n_mid + 1)[1:-1]
+    tail = np.linspace(length - ramp, length, n_ramp + 1)
+    return np.unique(np.concatenate([head, middle, tail]))
+
+
+def _polish_samples(
+    robot: HybridRobot, path: ToolPath, law: TimeLaw, t: FloatArray
+) -> dict[str, FloatArray]:
+    s, sd, sdd = law.sample(t)
+    h = DERIVATIVE_STEP_M
+    poses = path.evaluate(s)
+    centre = robot.compute_inverse_kinematics(
+        poses.tip_position_m, poses.tool_axis, check_limits=False
+    )
+    plus = path.evaluate(s + h)
+    minus = path.evaluate(s - h)
+    a_plus = robot.compute_inverse_kinematics(
+        plus.tip_position_m, plus.tool_axis, check_limits=False
+    )
+    a_minus = robot.compute_inverse_kinematics(
+        minus.tip_position_m, minus.tool_axis, check_limits=False
+    )
+    da = (a_plus.actuators - a_minus.actuators) / (2 * h)
+    dda = (a_plus.actuators - 2 * centre.actuators + a_minus.actuators) / h**2
+    return {
+        "s": s,
+        "tip": poses.tip_position_m,
+        "axis": poses.tool_axis,
+        "q": centre.q,
+        "a": centre.actuators,
+        "av": da * sd[:, None],
+        "aa": dda * (sd**2)[:, None] + da * sdd[:, None],
+        "path_speed": sd,
+    }
+
+
+def _straight_move(
+    robot: HybridRobot,
+    point: FloatArray,
+    normal: FloatArray,
+    h0: float,
+    h1: float,
+    limits: PlannerLimits,
+) -> _Piece:
+    """The tool moving along the normal from height h0 to h1 above `point`, axis fixed.
+
+    The move's speed and acceleration are capped so that no actuator exceeds its limits:
+    |da/dt| = |da/dh| |dh/dt| (the curvature term is negligible on a straight move).
+    """
+    axis = -normal
+    heights = np.linspace(min(h0, h1), max(h0, h1), 41)
+    tips = point + heights[:, None] * normal
+    a = robot.compute_inverse_kinematics(tips, np.tile(axis, (heights.size, 1))).actuators
+    slope = np.max(np.abs(np.gradient(a, heights, axis=0)), axis=0) + 1e-12
+    g = robot.geometry
+    speed = min(
+        limits.descent_speed_m_s,
+        0.95 * float(np.min(limits.velocity_scale * g.actuator_velocity_limit / slope)),
+    )
+    acceleration = min(
+        limits.descent_acceleration_m_s2,
+        0.9 * float(np.min(limits.acceleration_scale * g.actuator_acceleration_limit / slope)),
+    )
+    motion = compute_jerk_limited_motion([h0], [h1], speed, acceleration, limits.descent_jerk_m_s3)
+
+    def sample(t: FloatArray) -> dict[str, FloatArray]:
+        hp, hv, ha = (x[:, 0] for x in motion.sample(t))
+        step = DERIVATIVE_STEP_M
+
+        def actuators(height: FloatArray) -> Any:
+            tips = point + height[:, None] * normal
+            return robot.compute_inverse_kinematics(
+                tips, np.tile(axis, (height.size, 1)), check_limits=False
+            )
+
+        centre, up, down = actuators(hp), actuators(hp + step), actuators(hp - step)
+        da = (up.actuators - down.actuators) / (2 * step)
+        dda = (up.actuators - 2 * centre.actuators + down.actuators) / step**2
+        return {
+            "tip": point + hp[:, None] * normal,
+            "axis": np.tile(axis, (hp.size, 1)),
+            "q": centre.q,
+            "a": centre.actuators,
+            "av": da * hv[:, None],
+            "aa": dda * (hv**2)[:, None] + da * ha[:, None],
+        }
+
+    return _Piece("straight", motion.duration_s, sample)
+
+
+def _transfer(
+    robot: HybridRobot,
+    start: FloatArray,
+    goal: FloatArray,
+    limits: PlannerLimits,
+    q_guess: FloatArray,
+) -> _Piece:
+    """A ruckig move in actuator space between two rest configurations."""
+    g = robot.geometry
+    scale = limits.transfer_scale
+    jerk = np.array([limits.leg_jerk_m_s3] * 3 + [limits.wrist_jerk_rad_s3] * 2)
+    motion = compute_jerk_limited_motion(
+        start,
+        goal,
+        scale * limits.velocity_scale * g.actuator_velocity_limit,
+        scale * limits.acceleration_scale * g.actuator_acceleration_limit,
+        jerk,
+    )
+
+    def sample(t: FloatArray) -> dict[str, FloatArray]:
+        a, av, aa = motion.sample(t)
+        q = robot.compute_joints_from_actuators(a, q_guess)
+        pose = robot.compute_tool_pose(q)
+        return {
+            "tip": pose.tip_position_m,
+            "axis": pose.tool_axis,
+            "q": q,
+            "a": a,
+            "av": av,
+            "aa": aa,
+        }
+
+    return _Piece("transfer", motion.duration_s, sample)
+
+
+def _assemble(pieces: list[tuple[_Piece, int, float]], dt: float) -> dict[str, FloatArray]:
+    """Sample the pieces on one uniform clock; the last rest pose is held to the next tick."""
+    durations = np.array([p.duration for p, _, _ in pieces])
+    starts = np.concatenate([[0.0], np.cumsum(durations)])
+    n = int(np.ceil(starts[-1] / dt - 1e-9)) + 1
+    t = np.arange(n) * dt
+    index = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(pieces) - 1)
+    columns: dict[str, FloatArray] = {}
+    for i, (piece, code, s_value) in enumerate(pieces):
+        mask = index == i
+        if not np.any(mask):
+            continue
+        values = piece.sample(t[mask] - starts[i])
+        values.setdefault("s", np.full(int(mask.sum()), s_value))
+        values.setdefault("path_speed", np.zeros(int(mask.sum())))
+        values["segment"] = np.full(int(mask.sum()), code, dtype=np.int8)
+        for key, value in values.items():
+            if key not in columns:
+                columns[key] = np.zeros((n, *np.shape(value)[1:]), dtype=np.asarray(value).dtype)
+            columns[key][mask] = value
+    columns["t"] = t
+    return columns
+
+
+def _peak_ratios(
+    av: FloatArray, aa: FloatArray, vlim: FloatArray, alim: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """Peak |v| / limit and |a| / limit per actuator."""
+    return np.max(np.abs(av), axis=0) / vlim, np.max(np.abs(aa), axis=0) / alim
+
+
+def plan_polishing(
+    robot: HybridRobot, path: ToolPath, limits: PlannerLimits | None = None
+) -> PlanResult:
+    """Plan approach, polishing and retract along `path`, verified at every servo sample.
+
+    Raises:
+        UnreachablePathError: The path leaves the workspace (first arc length, point, limit).
+        TimeParameterizationError, JerkLimitedMotionError: toppra or ruckig failed.
+        LimitViolationError: A limit would be exceeded even after tightening.
+    """
+    limits = PlannerLimits() if limits is None else limits
+    timings: dict[str, float] = {}
+    clock = time.perf_counter()
+    g = robot.geometry
+    dt = limits.dt_s
+    _check_reachable(robot, path)
+    timings["ik_check"] = time.perf_counter() - clock
+
+    clock = time.perf_counter()
+    length = path.length
+    ramp = min(limits.ramp_length_m, 0.5 * length)
+
+    def actuators_of_s(s: FloatArray) -> FloatArray:
+        poses = path.evaluate(s)
+        return robot.compute_inverse_kinematics(
+            poses.tip_position_m, poses.tool_axis, check_limits=False
+        ).actuators
+
+    def feed_cap(s: FloatArray) -> FloatArray:
+        x = _smoothstep(s / ramp) * _smoothstep((length - s) / ramp)
+        return limits.feed_m_s * np.sqrt(np.maximum(x, 0.0))
+
+    vlim_full = g.actuator_velocity_limit * limits.velocity_scale
+    alim_full = g.actuator_acceleration_limit * limits.acceleration_scale
+    grid = _grid(length, limits)
+    v_factor, a_factor = np.ones(5), np.ones(5)
+    tightenings = 0
+    while True:
+        law = compute_time_law(
+            actuators_of_s, length, grid, vlim_full * v_factor, alim_full * a_factor, feed_cap
+        )
+        t_polish = np.arange(int(np.floor(law.duration_s / dt)) + 1) * dt
+        check = _polish_samples(robot, path, law, np.append(t_polish, law.duration_s))
+        v_ratio, a_ratio = _peak_ratios(check["av"], check["aa"], vlim_full, alim_full)
+        over_v = v_ratio > 1.0 + 0.5 * limits.limit_tolerance
+        over_a = a_ratio > 1.0 + 0.5 * limits.limit_tolerance
+        if not (np.any(over_v) or np.any(over_a)):
+            break
+        tightenings += 1
+        if tightenings > MAX_TIGHTENINGS:
+            raise LimitViolationError(
+                f"after {MAX_TIGHTENINGS} tightenings the polishing segment still exceeds "
+                f"velocity limits by {np.max(v_ratio) - 1:.2%} or acceleration limits by "
+                f"{np.max(a_ratio) - 1:.2%} between toppra's grid points"
+            )
+        v_factor[over_v] *= 0.99 / v_ratio[over_v]
+        a_factor[over_a] *= 0.99 / a_ratio[over_a]
+    timings["time_parameterization"] = time.perf_counter() - clock
+
+    clock = time.perf_counter()
+    start_pose = path.evaluate(np.array([0.0]))
+    end_pose = path.evaluate(np.array([length]))
+    p0, n0 = start_pose.tip_position_m[0], -start_pose.tool_axis[0]
+    p1, n1 = end_pose.tip_position_m[0], -end_pose.tool_axis[0]
+    home = robot.compute_inverse_kinematics(
+        np.array(limits.home_tip_position_m), np.array(limits.home_tool_axis)
+    )
+    above_start = robot.compute_inverse_kinematics(p0 + limits.clearance_m * n0, -n0)
+    above_end = robot.compute_inverse_kinematics(p1 + limits.clearance_m * n1, -n1)
+    pieces = [
+        (_transfer(robot, home.actuators[0], above_start.actuators[0], limits, home.q[0]), 0, 0.0),
+        (_straight_move(robot, p0, n0, limits.clearance_m, 0.0, limits), 0, 0.0),
+        (_Piece("polish", law.duration_s, lambda t: _polish_samples(robot, path, law, t)), 1, 0.0),
+        (_straight_move(robot, p1, n1, 0.0, limits.clearance_m, limits), 2, length),
+        (_transfer(robot, above_end.actuators[0], home.actuators[0], limits, home.q[0]), 2, length),
+    ]
+    columns = _assemble(pieces, dt)
+    timings["sampling"] = time.perf_counter() - clock
+
+    clock = time.perf_counter()
+    # Feed: ds/dt on the polishing segment, the tip's speed (by differences) elsewhere.
+    feed = np.linalg.norm(np.gradient(columns["tip"], dt, axis=0), axis=1)
+    polish = columns["segment"] == SEGMENTS.index("polish")
+    feed[polish] = columns["path_speed"][polish]
+    trajectory = Trajectory(
+        t_s=columns["t"],
+        segment=columns["segment"],
+        s_m=columns["s"],
+        tip_position_m=columns["tip"],
+        tool_axis=columns["axis"],
+        feed_m_s=feed,
+        q=columns["q"],
+        actuators=columns["a"],
+        actuator_velocity=columns["av"],
+        actuator_acceleration=columns["aa"],
+        path_speed_m_s=columns["path_speed"],
+    )
+    verification = verify_trajectory(robot, path, trajectory, limits)
+    timings["verification"] = time.perf_counter() - clock
+    report = _report(robot, path, trajectory, limits, verification, law, tightenings, timings)
+    return PlanResult(trajectory, report)
+
+
+def verify_trajectory(
+    robot: HybridRobot, path: ToolPath, trajectory: Trajectory, limits: PlannerLimits
+) -> dict[str, Any]:
+    """Check every servo sample; raise `LimitViolationError` naming the first violation.
+
+    Checks: actuator speed and acceleration within limit (1 + tolerance), every position
+    limit, the tip on the planned path within `path_tolerance_m` and the axis along the
+    normal within `axis_tolerance_rad` (from the actuators, by the forward kinematics).
+    """
+    g = robot.geometry
+    vlim, alim = g.actuator_velocity_limit, g.actuator_acceleration_limit
+    names, v_units, a_units = ACTUATOR_LABELS, VELOCITY_UNITS, ACCELERATION_UNITS
+    tol = limits.limit_tolerance
+    for values, bound, kind, units in (
+        (trajectory.actuator_velocity, vlim, "speed", v_units),
+        (trajectory.actuator_acceleration, alim, "acceleration", a_units),
+    ):
+        ratio = np.abs(values) / bound
+        bad = ratio > 1.0 + tol
+        if np.any(bad):
+            k, j = np.unravel_index(int(np.argmax(np.where(bad, ratio, 0.0))), ratio.shape)
+            raise LimitViolationError(
+                f"{names[j]} {kind} {values[k, j]:.5g} {units[j]} exceeds its limit "
+                f"{bound[j]:.5g} {units[j]} by {ratio[k, j] - 1:.2%} at t = "
+                f"{trajectory.t_s[k]:.3f} s ({SEGMENTS[trajectory.segment[k]]}, "
+                f"s = {trajectory.s_m[k]:.4f} m)"
+            )
+    violations = robot.find_limit_violations(trajectory.q, trajectory.actuators)
+    if violations:
+        v = violations[0]
+        k = v.index
+        raise LimitViolationError(
+            f"{v.describe()} at t = {trajectory.t_s[k]:.3f} s ({SEGMENTS[trajectory.segment[k]]}, "
+            f"s = {trajectory.s_m[k]:.4f} m)"
+        )
+    polish = trajectory.mask("polish")
+    reached = robot.compute_forward_kinematics_from_actuators(
+        trajectory.actuators[polish], trajectory.q[polish]
+    )
+    planned = path.evaluate(trajectory.s_m[polish])
+    tip_error = np.linalg.norm(reached.tip_position_m - planned.tip_position_m, axis=1)
+    cosine = np.clip(np.sum(reached.tool_axis * planned.tool_axis, axis=1), -1.0, 1.0)
+    axis_error = np.arccos(cosine)
+    if (
+        np.max(tip_error) > limits.path_tolerance_m
+        or np.max(axis_error) > limits.axis_tolerance_rad
+    ):
+        k = int(np.argmax(tip_error))
+        raise LimitViolationError(
+            f"tool off the planned path: tip {np.max(tip_error):.3g} m (allowed "
+            f"{limits.path_tolerance_m:g} m), axis {np.degrees(np.max(axis_error)):.3g} deg "
+            f"(allowed {np.degrees(limits.axis_tolerance_rad):g} deg) near s = "
+            f"{trajectory.s_m[polish][k]:.4f} m"
+        )
+    return {
+        "max_tip_error_m": float(np.max(tip_error)),
+        "max_axis_error_deg": float(np.degrees(np.max(axis_error))),
+        "velocity_usage": dict(
+            zip(
+                names,
+                (np.max(np.abs(trajectory.actuator_velocity), axis=0) / vlim).tolist(),
+                strict=True,
+            )
+        ),
+        "acceleration_usage": dict(
+            zip(
+                names,
+                (np.max(np.abs(trajectory.actuator_acceleration), axis=0) / alim).tolist(),
+                strict=True,
+            )
+        ),
+        "position_usage": robot.compute_limit_usage(trajectory.q, trajectory.actuators),
+        "min_singularity_measure": float(np.min(robot.compute_singularity_measure(trajectory.q))),
+    }
+
+
+def _slow_regions(
+    robot: HybridRobot, path: ToolPath, trajectory: Trajectory, limits: PlannerLimits
+) -> list[dict[str, Any]]:
+    """Stretches of the polishing path (outside the end ramps) below 99 % of the feed."""
+    polish = trajectory.mask("polish")
+    s, feed = trajectory.s_m[polish], trajectory.feed_m_s[polish]
+    ramp = limits.ramp_length_m
+    inner = (s > ramp) & (s < path.length - ramp)
+    slow = inner & (feed < 0.99 * limits.feed_m_s)
+    regions = []
+    if not np.any(slow):
+        return regions
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], slow.astype(int), [0]])))
+    g = robot.geometry
+    v = np.abs(trajectory.actuator_velocity[polish]) / g.actuator_velocity_limit
+    a = np.abs(trajectory.actuator_acceleration[polish]) / g.actuator_acceleration_limit
+    names = ACTUATOR_LABELS
+    for begin, end in zip(edges[::2], edges[1::2], strict=True):
+        window = slice(begin, end)
+        jv, ja = (
+            int(np.argmax(np.max(v[window], axis=0))),
+            int(np.argmax(np.max(a[window], axis=0))),
+        )
+        by_velocity = np.max(v[window][:, jv]) >= np.max(a[window][:, ja])
+        regions.append(
+            {
+                "s_start_m": float(s[begin]),
+                "s_end_m": float(s[end - 1]),
+                "min_feed_m_s": float(np.min(feed[window])),
+                "segment": path.segment_labels(np.array([s[begin]]))[0],
+                "limited_by": f"{names[jv]} speed" if by_velocity else f"{names[ja]} acceleration",
+            }
+        )
+    return regions
+
+
+def _report(
+    robot: HybridRobot,
+    path: ToolPath,
+    trajectory: Trajectory,
+    limits: PlannerLimits,
+    verification: dict[str, Any],
+    law: TimeLaw,
+    tightenings: int,
+    timings: dict[str, float],
+) -> dict[str, Any]:
+    polish = trajectory.mask("polish")
+    s, feed = trajectory.s_m[polish], trajectory.feed_m_s[polish]
+    inner = (s > limits.ramp_length_m) & (s < path.length - limits.ramp_length_m)
+    within = np.abs(feed[inner] - limits.feed_m_s) <= 0.01 * limits.feed_m_s
+    durations = {
+        name: float(np.count_nonzero(trajectory.mask(name)) * limits.dt_s) for name in SEGMENTS
+    }
+    return {
+        "path_length_m": path.length,
+        "duration_s": trajectory.duration_s,
+        "segment_durations_s": durations,
+        "servo_rate_hz": limits.servo_rate_hz,
+        "samples": int(trajectory.t_s.size),
+        "feed": {
+            "commanded_m_s": limits.feed_m_s,
+            "mean_m_s": float(np.mean(feed[inner])) if np.any(inner) else 0.0,
+            "min_m_s": float(np.min(feed[inner])) if np.any(inner) else 0.0,
+            "max_m_s": float(np.max(feed[inner])) if np.any(inner) else 0.0,
+            "fraction_within_1_percent": float(np.mean(within)) if within.size else 0.0,
+            "ramp_length_m": limits.ramp_length_m,
+            "slow_regions": _slow_regions(robot, path, trajectory, limits),
+        },
+        "toppra_grid_points": int(law.s_grid.size),
+        "limit_tightenings": tightenings,
+        "verification": verification,
+        "runtime_s": timings,
+    }

@@ -1,0 +1,168 @@
+"""Time law of the polishing path by toppra: the only module that imports toppra.
+
+toppra finds the fastest s(t) along a path subject to the actuators' velocity and acceleration
+limits; a custom constraint caps the tool's feed (ds/dt, s the tip's arc length) at the
+commanded feed, with smooth ramps at both ends so that the segment starts and ends at rest
+with zero acceleration. toppra enforces limits at its grid points only: the planner checks
+every servo sample afterwards (`planner.verification`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import NamedTuple
+
+import numpy as np
+import toppra
+import toppra.algorithm
+import toppra.constraint
+from numpy.typing import NDArray
+from toppra.algorithm.algorithm import ParameterizationReturnCode
+from toppra.interpolator import AbstractGeometricPath
+
+from planner.exceptions import TimeParameterizationError
+
+__all__ = ["FeedCapConstraint", "TimeLaw", "compute_time_law"]
+
+FloatArray = NDArray[np.float64]
+toppra.setup_logging("WARNING")
+
+
+class _FunctionPath(AbstractGeometricPath):
+    """A toppra path evaluated from a function of s, derivatives by central differences.
+
+    The closed-form IK is exact at any s, so differentiating it is more faithful than
+    differentiating a spline through samples.
+    """
+
+    def __init__(self, function: Callable[[FloatArray], FloatArray], length: float, dof: int):
+        self._function = function
+        self._length = length
+        self._dof = dof
+        self._step = 1e-4
+
+    def __call__(self, path_positions: float | FloatArray, order: int = 0) -> FloatArray:
+        s = np.atleast_1d(np.asarray(path_positions, dtype=float))
+        h = self._step
+        if order == 0:
+            values = self._function(s)
+        elif order == 1:
+            values = (self._function(s + h) - self._function(s - h)) / (2 * h)
+        elif order == 2:
+            values = (self._function(s + h) - 2 * self._function(s) + self._function(s - h)) / h**2
+        else:
+            raise ValueError(f"order {order} not supported")
+        return values[0] if np.ndim(path_positions) == 0 else values
+
+    @property
+    def dof(self) -> int:
+        return self._dof
+
+    @property
+    def path_interval(self) -> FloatArray:
+        return np.array([0.0, self._length])
+
+    @property
+    def waypoints(self) -> None:
+        return None
+
+
+class FeedCapConstraint(toppra.constraint.LinearConstraint):
+    """ds/dt <= cap(s): a bound on x = (ds/dt)^2 at each grid point.
+
+    Args:
+        cap: Largest path speed at each s [m/s] (vectorised).
+        dof: The path's dimension.
+    """
+
+    def __init__(self, cap: Callable[[FloatArray], FloatArray], dof: int) -> None:
+        super().__init__()
+        self.cap = cap
+        self.dof = dof
+        self._format_string = "    Feed cap\n"
+
+    def compute_constraint_params(self, path, gridpoints):
+        xbound = np.zeros((len(gridpoints), 2))
+        xbound[:, 1] = np.asarray(self.cap(np.asarray(gridpoints)), dtype=float) ** 2
+        return None, None, None, None, None, None, xbound
+
+
+class TimeLaw(NamedTuple):
+    """s(t) with constant path acceleration between grid points (toppra's own model)."""
+
+    s_grid: FloatArray
+    sd_grid: FloatArray
+    t_grid: FloatArray
+
+    @property
+    def duration_s(self) -> float:
+        """Time from rest to rest [s]."""
+        return float(self.t_grid[-1])
+
+    def sample(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """s [m], ds/dt [m/s], d2s/dt2 [m/s^2] at times t [s] in [0, duration]."""
+        t = np.clip(np.asarray(t, dtype=float), 0.0, self.t_grid[-1])
+        i = np.clip(np.searchsorted(self.t_grid, t, side="right") - 1, 0, self.s_grid.size - 2)
+        ds = np.diff(self.s_grid)
+        accel = (self.sd_grid[1:] ** 2 - self.sd_grid[:-1] ** 2) / (2.0 * ds)
+        tau = t - self.t_grid[i]
+        sd = self.sd_grid[i] + accel[i] * tau
+        s = self.s_grid[i] + self.sd_grid[i] * tau + 0.5 * accel[i] * tau**2
+        return np.minimum(s, self.s_grid[-1]), np.maximum(sd, 0.0), accel[i]
+
+
+def compute_time_law(
+    actuators_of_s: Callable[[FloatArray], FloatArray],
+    length_m: float,
+    gridpoints: FloatArray,
+    velocity_limit: FloatArray,
+    acceleration_limit: FloatArray,
+    feed_cap: Callable[[FloatArray], FloatArray],
+) -> TimeLaw:
+    """The fastest rest-to-rest time law within the limits and under the feed cap.
+
+    Args:
+        actuators_of_s: Actuator coordinates (N x dof) at arc lengths s (N) [m].
+        length_m: Path length [m].
+        gridpoints: toppra's grid, from 0 to length_m, increasing [m].
+        velocity_limit: Largest |da/dt| per actuator [m/s, rad/s].
+        acceleration_limit: Largest |d2a/dt2| per actuator [m/s^2, rad/s^2].
+        feed_cap: Largest ds/dt at each s [m/s].
+
+    Raises:
+        TimeParameterizationError: toppra found no feasible parameterisation.
+    """
+    dof = int(np.size(velocity_limit))
+    path = _FunctionPath(actuators_of_s, length_m, dof)
+    try:
+        constraints = [
+            toppra.constraint.JointVelocityConstraint(np.asarray(velocity_limit, dtype=float)),
+            toppra.constraint.JointAccelerationConstraint(
+                np.asarray(acceleration_limit, dtype=float)
+            ),
+            FeedCapConstraint(feed_cap, dof),
+        ]
+        algorithm = toppra.algorithm.TOPPRA(
+            constraints, path, gridpoints=np.asarray(gridpoints), solver_wrapper="seidel"
+        )
+        algorithm.compute_parameterization(0.0, 0.0)
+    except Exception as exc:  # toppra raises bare ValueError/AssertionError on bad input
+        raise TimeParameterizationError(f"toppra failed: {exc}") from exc
+    data = algorithm.problem_data
+    if data.return_code != ParameterizationReturnCode.Ok or data.sd_vec is None:
+        raise TimeParameterizationError(
+            f"toppra found no feasible time law ({data.return_code}): the limits cannot be met "
+            "along this path at rest-to-rest"
+        )
+    s = np.asarray(gridpoints, dtype=float)
+    sd = np.maximum(np.asarray(data.sd_vec, dtype=float), 0.0)
+    sd[0] = sd[-1] = 0.0
+    ds = np.diff(s)
+    mean = sd[1:] + sd[:-1]
+    if np.any(mean <= 0.0):
+        i = int(np.argmax(mean <= 0.0))
+        raise TimeParameterizationError(
+            f"toppra's time law stops inside the path at s = {s[i]:.4f} m (zero speed)"
+        )
+    t = np.concatenate([[0.0], np.cumsum(2.0 * ds / mean)])
+    return TimeLaw(s, sd, t)

@@ -1,0 +1,306 @@
+"""Workpieces: a flat plate, a spherical mirror, any mesh; placed in the robot's world frame.
+
+Each workpiece has a local frame whose z axis is its outward normal at the centre and whose
+(u, v) = (x, y) plane carries the planned path. `project` puts path points on the surface
+along the approach direction (local -z): analytically for the plate and the sphere, by ray
+casting for a mesh, whose normals are interpolated across facets (barycentric blend of the
+vertex normals) so that the tool axis does not jump from facet to facet.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+import trimesh
+from numpy.typing import ArrayLike, NDArray
+
+from planner._validation import check_number
+from planner.exceptions import WorkpieceError
+
+__all__ = [
+    "FlatPlate",
+    "MeshWorkpiece",
+    "Placement",
+    "SphericalMirror",
+    "SurfacePoints",
+    "Workpiece",
+]
+
+FloatArray = NDArray[np.float64]
+
+
+class SurfacePoints(NamedTuple):
+    """Points on the surface (N x 3) [m] and unit outward normals (N x 3), world frame."""
+
+    points_m: FloatArray
+    normals: FloatArray
+
+
+@dataclass(frozen=True, kw_only=True)
+class Placement:
+    """Pose of a workpiece's local frame in the world frame.
+
+    Attributes:
+        translation_m: Origin of the local frame [m].
+        rpy_rad: Roll, pitch, yaw (fixed x, y, z axes) of the local frame [rad].
+    """
+
+    translation_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rpy_rad: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        for key in ("translation_m", "rpy_rad"):
+            value = getattr(self, key)
+            if len(value) != 3 or not all(
+                isinstance(x, int | float) and math.isfinite(x) for x in value
+            ):
+                raise WorkpieceError(f"placement.{key} = {value!r}: must be 3 finite numbers")
+
+    @property
+    def matrix(self) -> FloatArray:
+        """4 x 4 transform world <- local."""
+        r, p, y = self.rpy_rad
+        rotation = trimesh.transformations.euler_matrix(r, p, y, "sxyz")
+        rotation[:3, 3] = self.translation_m
+        return rotation
+
+    def to_world(self, points: FloatArray, normals: FloatArray) -> SurfacePoints:
+        """Points and normals from the local frame to the world frame."""
+        m = self.matrix
+        return SurfacePoints(points @ m[:3, :3].T + m[:3, 3], normals @ m[:3, :3].T)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Workpiece:
+    """Base of the workpieces: a name, a placement, the radius the path must stay inside."""
+
+    name: str = "workpiece"
+    placement: Placement = field(default_factory=Placement)
+
+    @property
+    def aperture_radius_m(self) -> float:
+        """Radius of the usable surface about the local origin [m]."""
+        raise NotImplementedError
+
+    def project_local(self, uv: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Surface points and outward normals in the local frame for (u, v) points."""
+        raise NotImplementedError
+
+    def project(self, uv: ArrayLike) -> SurfacePoints:
+        """Surface points and outward normals (world) under the (u, v) points [m].
+
+        Raises:
+            WorkpieceError: A point lies outside the usable surface (names it and the radius).
+        """
+        uv = np.atleast_2d(np.asarray(uv, dtype=float))
+        radius = np.hypot(uv[:, 0], uv[:, 1])
+        outside = radius > self.aperture_radius_m + 1e-12
+        if np.any(outside):
+            i = int(np.argmax(outside))
+            raise WorkpieceError(
+                f"path point {i} at (u, v) = ({uv[i, 0]:.4f}, {uv[i, 1]:.4f}) m, radius "
+                f"{radius[i]:.4f} m, leaves the {self.name} (usable radius "
+                f"{self.aperture_radius_m:.4f} m)"
+            )
+        return self.placement.to_world(*self.project_local(uv))
+
+    def build_mesh(self) -> trimesh.Trimesh:
+        """A triangle mesh of the workpiece in the world frame (for previews)."""
+        mesh = self._local_mesh()
+        mesh.apply_transform(self.placement.matrix)
+        return mesh
+
+    def _local_mesh(self) -> trimesh.Trimesh:
+        raise NotImplementedError
+
+
+@dataclass(frozen=True, kw_only=True)
+class FlatPlate(Workpiece):
+    """A circular plate, top surface at local z = 0 (the paper's aluminium plate).
+
+    Attributes:
+        diameter_m: Plate diameter (paper: 400 mm) [m].
+        thickness_m: Plate thickness, for drawing [m].
+    """
+
+    name: str = "plate"
+    diameter_m: float = 0.4
+    thickness_m: float = 0.02
+
+    def __post_init__(self) -> None:
+        check_number(
+            "workpiece.diameter_m",
+            self.diameter_m,
+            0.0,
+            10.0,
+            "m",
+            low_open=True,
+            error=WorkpieceError,
+        )
+        check_number(
+            "workpiece.thickness_m",
+            self.thickness_m,
+            0.0,
+            1.0,
+            "m",
+            low_open=True,
+            error=WorkpieceError,
+        )
+
+    @property
+    def aperture_radius_m(self) -> float:
+        return 0.5 * self.diameter_m
+
+    def project_local(self, uv: FloatArray) -> tuple[FloatArray, FloatArray]:
+        points = np.column_stack([uv, np.zeros(uv.shape[0])])
+        return points, np.tile([0.0, 0.0, 1.0], (uv.shape[0], 1))
+
+    def _local_mesh(self) -> trimesh.Trimesh:
+        mesh = trimesh.creation.cylinder(
+            radius=0.5 * self.diameter_m, height=self.thickness_m, sections=96
+        )
+        mesh.apply_translation([0.0, 0.0, -0.5 * self.thickness_m])
+        return mesh
+
+
+@dataclass(frozen=True, kw_only=True)
+class SphericalMirror(Workpiece):
+    """A spherical mirror with its vertex at the local origin.
+
+    Attributes:
+        radius_of_curvature_m: R [m].
+        aperture_m: Diameter of the mirror [m].
+        concave: True: centre of curvature on the +z side (a concave mirror facing up).
+        thickness_m: Edge thickness, for drawing [m].
+    """
+
+    name: str = "mirror"
+    radius_of_curvature_m: float = 1.0
+    aperture_m: float = 0.4
+    concave: bool = True
+    thickness_m: float = 0.04
+
+    def __post_init__(self) -> None:
+        radius = check_number(
+            "workpiece.radius_of_curvature_m",
+            self.radius_of_curvature_m,
+            0.0,
+            1e3,
+            "m",
+            low_open=True,
+            error=WorkpieceError,
+        )
+        check_number(
+            "workpiece.aperture_m",
+            self.aperture_m,
+            0.0,
+            2.0 * radius,
+            "m",
+            low_open=True,
+            error=WorkpieceError,
+        )
+        if self.aperture_m >= 2.0 * radius:
+            raise WorkpieceError(
+                f"workpiece.aperture_m = {self.aperture_m}: must be < 2 R = {2 * radius} m"
+            )
+        if not isinstance(self.concave, bool):
+            raise WorkpieceError(f"workpiece.concave = {self.concave!r}: must be true or false")
+
+    @property
+    def aperture_radius_m(self) -> float:
+        return 0.5 * self.aperture_m
+
+    def project_local(self, uv: FloatArray) -> tuple[FloatArray, FloatArray]:
+        r2 = np.sum(uv**2, axis=1)
+        big_r = self.radius_of_curvature_m
+        sign = 1.0 if self.concave else -1.0
+        z = sign * (big_r - np.sqrt(big_r**2 - r2))
+        points = np.column_stack([uv, z])
+        centre = np.array([0.0, 0.0, sign * big_r])
+        normals = sign * (centre - points) / big_r
+        return points, normals / np.linalg.norm(normals, axis=1, keepdims=True)
+
+    def _local_mesh(self) -> trimesh.Trimesh:
+        rings, sectors = 40, 96
+        radii = np.linspace(0.0, self.aperture_radius_m, rings + 1)
+        angles = np.linspace(0.0, 2 * np.pi, sectors, endpoint=False)
+        rr, aa = np.meshgrid(radii[1:], angles, indexing="ij")
+        uv = np.column_stack([(rr * np.cos(aa)).ravel(), (rr * np.sin(aa)).ravel()])
+        top, _ = self.project_local(np.vstack([[0.0, 0.0], uv]))
+        faces = []
+        for j in range(sectors):  # centre fan
+            faces.append([0, 1 + j, 1 + (j + 1) % sectors])
+        for i in range(rings - 1):
+            for j in range(sectors):
+                a = 1 + i * sectors + j
+                b = 1 + i * sectors + (j + 1) % sectors
+                faces += [[a, a + sectors, b], [b, a + sectors, b + sectors]]
+        return trimesh.Trimesh(top, np.array(faces), process=False)
+
+
+@dataclass(frozen=True, kw_only=True)
+class MeshWorkpiece(Workpiece):
+    """Any surface trimesh loads (STL, OBJ, PLY), in its own local frame (z: outward).
+
+    Attributes:
+        mesh: The triangle mesh, local frame [m].
+        source: Where it was loaded from.
+    """
+
+    name: str = "mesh"
+    mesh: trimesh.Trimesh = field(default_factory=lambda: trimesh.creation.box((0.4, 0.4, 0.02)))
+    source: str = "<in memory>"
+
+    @classmethod
+    def load(cls, path: str | Path, placement: Placement | None = None) -> MeshWorkpiece:
+        """Load a mesh file.
+
+        Raises:
+            WorkpieceError: The file is missing, unreadable, or holds no triangles.
+        """
+        path = Path(path)
+        if not path.is_file():
+            raise WorkpieceError(f"workpiece.mesh = {str(path)!r}: no such file")
+        try:
+            mesh = trimesh.load(path, force="mesh")
+        except Exception as exc:  # trimesh raises many kinds for a bad file
+            raise WorkpieceError(f"workpiece.mesh = {str(path)!r}: cannot load it ({exc})") from exc
+        if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
+            raise WorkpieceError(f"workpiece.mesh = {str(path)!r}: holds no triangles")
+        return cls(name=path.stem, mesh=mesh, source=str(path), placement=placement or Placement())
+
+    @property
+    def aperture_radius_m(self) -> float:
+        vertices = self.mesh.vertices
+        return float(np.max(np.hypot(vertices[:, 0], vertices[:, 1])))
+
+    def project_local(self, uv: FloatArray) -> tuple[FloatArray, FloatArray]:
+        mesh = self.mesh
+        top = float(mesh.bounds[1, 2]) + 1.0
+        origins = np.column_stack([uv, np.full(uv.shape[0], top)])
+        directions = np.tile([0.0, 0.0, -1.0], (uv.shape[0], 1))
+        locations, index_ray, index_tri = mesh.ray.intersects_location(
+            origins, directions, multiple_hits=False
+        )
+        if len(index_ray) < uv.shape[0]:
+            missed = np.setdiff1d(np.arange(uv.shape[0]), index_ray)[0]
+            raise WorkpieceError(
+                f"path point {missed} at (u, v) = ({uv[missed, 0]:.4f}, {uv[missed, 1]:.4f}) m "
+                f"misses the mesh {self.source}"
+            )
+        order = np.argsort(index_ray)
+        locations, index_tri = locations[order], index_tri[order]
+        triangles = mesh.triangles[index_tri]
+        barycentric = trimesh.triangles.points_to_barycentric(triangles, locations)
+        vertex_normals = mesh.vertex_normals[mesh.faces[index_tri]]
+        normals = np.einsum("nk,nkj->nj", barycentric, vertex_normals)
+        normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+        normals *= np.sign(normals[:, 2:3])  # outward = towards the tool, local +z
+        return locations, normals
+
+    def _local_mesh(self) -> trimesh.Trimesh:
+        return self.mesh.copy()
