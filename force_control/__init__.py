@@ -30,7 +30,7 @@ from force_control.pneumatic_plant import (
 from force_control.position_loop import PositionLoopParams
 from force_control.profile import Profile
 from force_control.scenario import ForceScenario, StepSpec, load_scenario, parse_scenario
-from force_control.simulation import ForceTrace, simulate
+from force_control.simulation import ForceTrace, simulate, simulate_signals
 
 __all__ = [
     "LAWS",
@@ -70,4 +70,5 @@ __all__ = [
     "load_scenario",
     "parse_scenario",
     "simulate",
+    "simulate_signals",
 ]

@@ -234,11 +234,16 @@ def run_linear_loop(
     y_e: np.ndarray,
     f_d: np.ndarray,
     noise: np.ndarray,
+    disturbance: np.ndarray,
     x0: np.ndarray,
     stroke: float,
     out: np.ndarray,
 ) -> None:
-    """The closed loop with the linear plant, exact ZOH matrices per contact mode (0: free)."""
+    """The closed loop with the linear plant, exact ZOH matrices per contact mode (0: free).
+
+    `disturbance` is a force on the piston along the tool axis [N] (the head's weight beyond
+    what chamber b balances), held over each sample like k_e y_e.
+    """
     x1, x2, x3 = x0[0], x0[1], x0[2]
     for k in range(f_d.shape[0]):
         gap = x1 - y_e[k]
@@ -255,7 +260,7 @@ def run_linear_loop(
         out[k, 6] = s[S_Y_R]
         out[k, 7] = s[S_Y_0]
         m = mode[k] if in_contact else 0
-        w = k_e[k] * y_e[k] if in_contact else 0.0
+        w = (k_e[k] * y_e[k] if in_contact else 0.0) + disturbance[k]
         n1 = (
             ad[m, 0, 0] * x1
             + ad[m, 0, 1] * x2

@@ -17,12 +17,13 @@ from numpy.typing import NDArray
 from force_control import _control_law as law
 from force_control._validation import check_number
 from force_control.environment import Environment
+from force_control.exceptions import ScenarioError
 from force_control.force_controller import ControllerConfig, ForceController
 from force_control.nonlinear_plant import NonlinearPlantParams, run_nonlinear_loop
 from force_control.pneumatic_plant import LinearPlant, build_stated_model
 from force_control.profile import Profile
 
-__all__ = ["NONLINEAR_SUBSTEPS", "ForceTrace", "simulate"]
+__all__ = ["NONLINEAR_SUBSTEPS", "ForceTrace", "simulate", "simulate_signals"]
 
 NONLINEAR_SUBSTEPS = 20
 """RK4 steps of the nonlinear plant per controller sample (converged: see the tests)."""
@@ -78,14 +79,56 @@ def simulate(
         The trace, one row per controller sample.
     """
     duration = check_number("duration_s", duration_s, 0.0, 1e6, "s", low_open=True)
+    n = round(duration / config.dt_s)
+    t = np.arange(n) * config.dt_s
+    return simulate_signals(
+        config,
+        setpoint.sample(t),
+        environment.stiffness.sample(t),
+        environment.position.sample(t),
+        plant=plant,
+        initial_position_m=initial_position_m,
+    )
+
+
+def simulate_signals(
+    config: ControllerConfig,
+    desired_force_N: FloatArray,
+    stiffness_N_per_m: FloatArray,
+    surface_position_m: FloatArray,
+    *,
+    disturbance_N: FloatArray | None = None,
+    plant: LinearPlant | NonlinearPlantParams | None = None,
+    initial_position_m: float = 0.0,
+) -> ForceTrace:
+    """Run the closed loop on signals given per controller sample (e.g. along a trajectory).
+
+    Args:
+        config: The controller.
+        desired_force_N: F_d at each sample [N].
+        stiffness_N_per_m: k_e at each sample [N/m].
+        surface_position_m: y_e at each sample, along the piston's axis [m].
+        disturbance_N: Extra force on the piston along the tool axis (linear plant only) [N].
+        plant: The simulated cylinder (see `simulate`).
+        initial_position_m: Piston position at t = 0, at rest [m].
+    """
     check_number("initial_position_m", initial_position_m, 0.0, config.stroke_m, "m")
     plant = build_stated_model() if plant is None else plant
     dt = config.dt_s
-    n = round(duration / dt)
+    f_d = np.ascontiguousarray(desired_force_N, dtype=float)
+    k_e = np.ascontiguousarray(stiffness_N_per_m, dtype=float)
+    y_e = np.ascontiguousarray(surface_position_m, dtype=float)
+    n = f_d.size
+    if k_e.shape != (n,) or y_e.shape != (n,):
+        raise ScenarioError(
+            f"signals differ in length: F_d {f_d.shape}, k_e {k_e.shape}, y_e {y_e.shape}"
+        )
+    if not (np.all(np.isfinite(f_d)) and np.all(np.isfinite(y_e)) and np.all(k_e > 0.0)):
+        raise ScenarioError("signals must be finite, with k_e > 0 [N/m]")
+    d = np.zeros(n) if disturbance_N is None else np.ascontiguousarray(disturbance_N, dtype=float)
+    if isinstance(plant, NonlinearPlantParams) and np.any(d != 0.0):
+        raise ScenarioError("a disturbance force is only supported with the linear plant")
     t = np.arange(n) * dt
-    k_e = environment.stiffness.sample(t)
-    y_e = environment.position.sample(t)
-    f_d = setpoint.sample(t)
     rng = np.random.default_rng(config.sensor.seed)
     noise = config.sensor.noise_rms_N * rng.standard_normal(n)
     controller = ForceController(config)
@@ -125,6 +168,7 @@ def simulate(
             y_e,
             f_d,
             noise,
+            d,
             np.array([initial_position_m, 0.0, 0.0]),
             config.stroke_m,
             out,

@@ -108,6 +108,31 @@ class Workpiece:
             )
         return self.placement.to_world(*self.project_local(uv))
 
+    def intersect(self, points_m: ArrayLike, directions: ArrayLike) -> FloatArray:
+        """Signed distance along each unit direction from each point to the surface [m].
+
+        NaN where the line misses the surface. Analytic for the plate and the sphere, by
+        ray casting (both ways) for a mesh.
+        """
+        m = self.placement.matrix
+        rotation, origin = m[:3, :3], m[:3, 3]
+        p = (np.atleast_2d(points_m) - origin) @ rotation
+        d = np.atleast_2d(directions) @ rotation
+        return self._intersect_local(p, d)
+
+    def _intersect_local(self, p: FloatArray, d: FloatArray) -> FloatArray:
+        mesh = self._local_mesh()
+        out = np.full(p.shape[0], np.nan)
+        for sign in (1.0, -1.0):
+            locations, index_ray, _ = mesh.ray.intersects_location(p, sign * d, multiple_hits=False)
+            if len(index_ray):
+                distance = sign * np.einsum(
+                    "ij,ij->i", locations - p[index_ray], sign * d[index_ray]
+                )
+                take = np.isnan(out[index_ray]) | (np.abs(distance) < np.abs(out[index_ray]))
+                out[index_ray[take]] = distance[take]
+        return out
+
     def build_mesh(self) -> trimesh.Trimesh:
         """A triangle mesh of the workpiece in the world frame (for previews)."""
         mesh = self._local_mesh()
@@ -158,6 +183,11 @@ class FlatPlate(Workpiece):
     def project_local(self, uv: FloatArray) -> tuple[FloatArray, FloatArray]:
         points = np.column_stack([uv, np.zeros(uv.shape[0])])
         return points, np.tile([0.0, 0.0, 1.0], (uv.shape[0], 1))
+
+    def _intersect_local(self, p: FloatArray, d: FloatArray) -> FloatArray:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            distance = -p[:, 2] / d[:, 2]
+        return np.where(np.abs(d[:, 2]) > 1e-12, distance, np.nan)
 
     def _local_mesh(self) -> trimesh.Trimesh:
         mesh = trimesh.creation.cylinder(
@@ -223,6 +253,23 @@ class SphericalMirror(Workpiece):
         centre = np.array([0.0, 0.0, sign * big_r])
         normals = sign * (centre - points) / big_r
         return points, normals / np.linalg.norm(normals, axis=1, keepdims=True)
+
+    def _intersect_local(self, p: FloatArray, d: FloatArray) -> FloatArray:
+        # |p + t d - c| = R, the root on the mirror's side (nearer the vertex).
+        big_r = self.radius_of_curvature_m
+        centre = np.array([0.0, 0.0, big_r if self.concave else -big_r])
+        w = p - centre
+        b = np.einsum("ij,ij->i", w, d)
+        c = np.einsum("ij,ij->i", w, w) - big_r**2
+        disc = b * b - c
+        root = np.sqrt(np.where(disc >= 0.0, disc, np.nan))
+        candidates = np.stack([-b - root, -b + root], axis=1)
+        hit = p[:, None, :] + candidates[:, :, None] * d[:, None, :]
+        near_vertex = np.abs(hit[:, :, 2]) < 0.5 * big_r
+        best = np.where(near_vertex, np.abs(candidates), np.inf)
+        k = np.argmin(best, axis=1)
+        out = candidates[np.arange(p.shape[0]), k]
+        return np.where(np.isfinite(np.min(best, axis=1)), out, np.nan)
 
     def _local_mesh(self) -> trimesh.Trimesh:
         rings, sectors = 40, 96

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -80,6 +81,82 @@ def _command_force(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _command_run(args: argparse.Namespace) -> int:
+    from process.job import load_job
+    from process.job_run import run_job
+
+    if args.preview:
+        print(
+            "polishplan run: error: --preview is not available yet (the meshcat preview, "
+            "issue 6); run without it",
+            file=sys.stderr,
+        )
+        return EXIT_BAD_INPUT
+    job = load_job(args.job)
+    print(f"polishplan run: {job.name} ({job.source})", flush=True)
+    stage = {"n": 0}
+    clock = {"t": time.perf_counter()}
+
+    def progress(message: str) -> None:
+        stage["n"] += 1
+        print(f"  [{stage['n']}/3] {message} ...", flush=True)
+
+    from planner import LimitViolationError
+
+    try:
+        result = run_job(job, args.out, progress)
+    except LimitViolationError as exc:
+        print(f"polishplan run: check failed, nothing written: {exc}", file=sys.stderr)
+        return EXIT_CHECK_FAILED
+    report = result.report
+    planner = report["planner"]
+    feed = planner["feed"]
+    polish = report["force"]["per_segment"]["polish"]
+    usage = planner["verification"]
+    rows = [
+        ("job", f"{report['job']} on the {report['workpiece']}"),
+        ("path length", f"{report['path_length_m']:.4f} m"),
+        (
+            "duration",
+            f"{report['duration_s']:.2f} s (approach "
+            f"{planner['segment_durations_s']['approach']:.2f} s, polish "
+            f"{planner['segment_durations_s']['polish']:.2f} s, retract "
+            f"{planner['segment_durations_s']['retract']:.2f} s)",
+        ),
+        (
+            "feed",
+            f"{1e3 * feed['mean_m_s']:.3f} mm/s mean, "
+            f"{100 * feed['fraction_within_1_percent']:.1f} % of the path within ±1 %",
+        ),
+        ("slowed stretches", str(len(feed["slow_regions"]))),
+        (
+            "largest speed / acceleration use",
+            f"{max(usage['velocity_usage'].values()):.0%} / "
+            f"{max(usage['acceleration_usage'].values()):.0%}",
+        ),
+        ("largest position range use", f"{max(usage['position_usage'].values()):.0%}"),
+        (
+            "force error (polish) mean / rms / max",
+            f"{polish['mean_N']:+.3f} / {polish['rms_N']:.3f} / {polish['max_abs_N']:.3f} N",
+        ),
+        ("time outside ±1 N (polish)", f"{polish['time_outside_band_s']:.3f} s"),
+        (
+            "peak force / safety margin",
+            f"{report['force']['peak_N']:.2f} N / {report['force']['safety_margin_N']:.2f} N",
+        ),
+        ("runtime", f"{time.perf_counter() - clock['t']:.2f} s"),
+        (
+            "outputs",
+            f"{args.out}/{{trajectory.csv, force.csv, report.json, force.png, trajectory.png}}",
+        ),
+    ]
+    _print_table(rows)
+    if not result.passed:
+        print("polishplan run: a check failed (see report.json, checks)", file=sys.stderr)
+        return EXIT_CHECK_FAILED
+    return EXIT_OK
+
+
 def _not_yet(name: str, issue: int) -> int:
     print(f"polishplan {name}: not implemented yet (issue {issue})", file=sys.stderr)
     return EXIT_CHECK_FAILED
@@ -92,7 +169,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command == "force":
             return _command_force(args)
         if args.command == "run":
-            return _not_yet("run", 5)
+            return _command_run(args)
         if args.command == "check-program":
             return _not_yet("check-program", 5)
         return _not_yet("view", 6)

@@ -8,6 +8,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from force_control import ForceTrace
+from process.tables import read_csv_columns, write_csv_columns
 
 __all__ = ["FORCE_COLUMNS", "read_force_csv", "write_force_csv"]
 
@@ -23,39 +24,30 @@ FORCE_COLUMNS = (
     "y_e_true_m",
     "y_e_hat_m",
 )
+_FORMATS = ("%.4f", "%.6f", "%.4f", "%.5f", "%.8f", "%.5f", "%.2f", "%.2f", "%.8f", "%.8f")
 
 
 def write_force_csv(
     path: str | Path, trace: ForceTrace, arc_length_m: ArrayLike | None = None
 ) -> None:
-    """Write the trace; `s_m` is the path's arc length, or empty without a path."""
+    """Write the trace; `s_m` is the path's arc length, empty without a path."""
     n = trace.t_s.size
     s = np.full(n, np.nan) if arc_length_m is None else np.asarray(arc_length_m, dtype=float)
-    table = np.column_stack(
-        [
-            trace.t_s,
-            s,
-            trace.f_desired_N,
-            trace.f_contact_N,
-            trace.y_piston_m,
-            trace.u_valve_V,
-            trace.k_e_true_N_per_m,
-            trace.k_e_hat_N_per_m,
-            trace.y_e_true_m,
-            trace.y_e_hat_m,
-        ]
-    )
-    formats = ["%.4f", "%.6f", "%.4f", "%.5f", "%.8f", "%.5f", "%.2f", "%.2f", "%.8f", "%.8f"]
-    with open(path, "w", encoding="utf-8") as stream:
-        stream.write(",".join(FORCE_COLUMNS) + "\n")
-        for row in table:
-            stream.write(
-                ",".join("" if np.isnan(v) else f % v for f, v in zip(formats, row, strict=True))
-                + "\n"
-            )
+    columns = [
+        trace.t_s,
+        s,
+        trace.f_desired_N,
+        trace.f_contact_N,
+        trace.y_piston_m,
+        trace.u_valve_V,
+        trace.k_e_true_N_per_m,
+        trace.k_e_hat_N_per_m,
+        trace.y_e_true_m,
+        trace.y_e_hat_m,
+    ]
+    write_csv_columns(path, FORCE_COLUMNS, columns, _FORMATS)
 
 
 def read_force_csv(path: str | Path) -> dict[str, np.ndarray]:
     """Read force.csv back into columns (empty cells are NaN)."""
-    data = np.genfromtxt(path, delimiter=",", names=True, dtype=float, missing_values="")
-    return {name: np.asarray(data[name]) for name in FORCE_COLUMNS}
+    return read_csv_columns(path)

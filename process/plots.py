@@ -13,7 +13,7 @@ import numpy as np
 
 from force_control import ForceTrace
 
-__all__ = ["plot_force", "plot_force_comparison"]
+__all__ = ["plot_force", "plot_force_comparison", "plot_trajectory"]
 
 
 def _stiffness_changes(trace: ForceTrace) -> np.ndarray:
@@ -77,6 +77,55 @@ def plot_force_comparison(
         axes[1, 0].set_ylabel("piston reference y_r [mm]")
         axes[1, 0].grid(alpha=0.3)
     axes[-1, 0].set_xlabel("time [s]")
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def plot_trajectory(
+    t_s: np.ndarray,
+    feed_m_s: np.ndarray,
+    actuators: np.ndarray,
+    actuator_velocity: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    velocity_limit: np.ndarray,
+    path: str | Path,
+    *,
+    title: str,
+) -> None:
+    """Feed, leg and wrist positions and speeds against their limits."""
+    fig, axes = plt.subplots(5, 1, figsize=(10, 12), dpi=100, sharex=True)
+    axes[0].plot(t_s, 1e3 * feed_m_s, color="tab:blue", lw=1.0)
+    axes[0].set_ylabel("feed [mm/s]")
+    axes[0].set_title(title)
+    colours = ["tab:blue", "tab:orange", "tab:green"]
+    for j in range(3):
+        axes[1].plot(t_s, 1e3 * actuators[:, j], color=colours[j], lw=1.0, label=f"leg {j + 1}")
+        axes[2].plot(t_s, 1e3 * actuator_velocity[:, j], color=colours[j], lw=1.0)
+    for j in range(2):
+        axes[3].plot(
+            t_s, np.degrees(actuators[:, 3 + j]), color=colours[j], lw=1.0, label=f"wrist_{j + 1}"
+        )
+        axes[4].plot(t_s, np.degrees(actuator_velocity[:, 3 + j]), color=colours[j], lw=1.0)
+    for ax, low, high, scale in (
+        (axes[1], lower[0], upper[0], 1e3),
+        (axes[2], -velocity_limit[0], velocity_limit[0], 1e3),
+        (axes[3], lower[3], upper[3], np.degrees(1.0)),
+        (axes[4], -velocity_limit[3], velocity_limit[3], np.degrees(1.0)),
+    ):
+        for bound in (low, high):
+            ax.axhline(scale * bound, color="red", ls="--", lw=0.8)
+    axes[1].set_ylabel("leg length [mm]")
+    axes[2].set_ylabel("leg speed [mm/s]")
+    axes[3].set_ylabel("wrist angle [deg]")
+    axes[4].set_ylabel("wrist rate [deg/s]")
+    axes[4].set_xlabel("time [s]")
+    axes[1].legend(fontsize=8, loc="upper right")
+    axes[3].legend(fontsize=8, loc="upper right")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    fig.text(0.01, 0.005, "red dashed: limits", fontsize=8, color="red")
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)

@@ -1,0 +1,190 @@
+"""`polishplan run`: plan the job, run the force loop along it, write the results.
+
+Stages: planning (robot, path, time law, approach/retract, verification), force simulation
+along the trajectory's time line against the real surface, outputs. The files land all at
+once (`StagedOutput`): a run that fails leaves none.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from force_control import (
+    ForceTrace,
+    compute_force_error_statistics,
+    simulate_signals,
+)
+from planner import (
+    SEGMENTS,
+    PlanResult,
+    ToolPath,
+    Trajectory,
+    build_circle_line_circle,
+    plan_polishing,
+)
+from process.force_csv import write_force_csv
+from process.job import Job
+from process.plots import plot_force, plot_trajectory
+from process.staged_output import StagedOutput
+from process.trajectory_csv import write_trajectory_csv
+from robot_description import HybridRobot
+
+__all__ = ["GRAVITY_M_S2", "JobResult", "compute_force_signals", "run_job"]
+
+GRAVITY_M_S2 = 9.81
+OUT_OF_REACH_M = 1.0
+"""y_e where the tool axis misses the real surface: out of the piston's reach [m]."""
+
+Progress = Callable[[str], None]
+
+
+@dataclass(frozen=True)
+class JobResult:
+    """Everything a run produced."""
+
+    plan: PlanResult
+    trace: ForceTrace
+    report: dict[str, Any]
+
+    @property
+    def passed(self) -> bool:
+        """All checks of the run held (force bound)."""
+        return all(self.report["checks"].values())
+
+
+def compute_force_signals(
+    job: Job, path: ToolPath, trajectory: Trajectory
+) -> dict[str, np.ndarray]:
+    """F_d, k_e, y_e and the weight disturbance at every servo sample of the trajectory.
+
+    y_e: the real surface's distance along the tool axis from the planned tip, plus the
+    piston position at which the planned tip touches the nominal surface. k_e: the stiffness
+    map averaged over the pad at the tip's (u, v). The weight: chamber b balances the head
+    with the tool vertical; tilted by theta, M g (cos theta - 1) less pushes along the axis.
+    """
+    real = job.surface.real_workpiece(job.workpiece)
+    delta = real.intersect(trajectory.tip_position_m, trajectory.tool_axis)
+    y_e = np.where(np.isnan(delta), OUT_OF_REACH_M, job.nominal_piston_m + delta)
+    m = job.workpiece.placement.matrix
+    local = (trajectory.tip_position_m - m[:3, 3]) @ m[:3, :3]
+    k_e = job.surface.stiffness_at(local[:, :2], job.tool.pad_radius_m)
+    polish = trajectory.mask("polish")
+    index = np.clip(np.searchsorted(job.force_s_m, trajectory.s_m, side="right") - 1, 0, None)
+    f_d = np.where(polish, job.force_N[index], 0.0)
+    weight = job.controller.model.mass_kg * GRAVITY_M_S2
+    cos_tilt = -trajectory.tool_axis[:, 2]
+    return {
+        "f_d": f_d,
+        "k_e": k_e,
+        "y_e": y_e,
+        "disturbance": weight * (cos_tilt - 1.0),
+    }
+
+
+def _segment_statistics(
+    job: Job, trajectory: Trajectory, trace: ForceTrace
+) -> dict[str, dict[str, float]]:
+    stats = {}
+    dt = job.controller.dt_s
+    for name in SEGMENTS:
+        mask = trajectory.mask(name) & (trace.f_contact_N > 0.0)
+        if name == "polish":
+            mask = trajectory.mask(name)
+        s = compute_force_error_statistics(
+            trace.f_contact_N[mask],
+            trace.f_desired_N[mask],
+            dt,
+            force_limit_N=job.controller.force_limit_N,
+        )
+        stats[name] = {**s._asdict(), "samples": int(np.count_nonzero(mask))}
+    return stats
+
+
+def run_job(job: Job, out_dir: str | Path, progress: Progress | None = None) -> JobResult:
+    """Run the whole job and write its files into `out_dir`.
+
+    Raises:
+        UnreachablePathError, PathError, WorkpieceError: bad input (nothing written).
+        LimitViolationError: the planner could not deliver a trajectory within limits.
+    """
+    say = progress or (lambda _message: None)
+    timings: dict[str, float] = {}
+    start = time.perf_counter()
+
+    say("planning: path, IK, toppra, approach and retract, verification")
+    clock = time.perf_counter()
+    robot = HybridRobot(job.geometry) if job.geometry_path else HybridRobot()
+    path = ToolPath(build_circle_line_circle(job.path), job.workpiece)
+    plan = plan_polishing(robot, path, job.planner)
+    trajectory = plan.trajectory
+    timings["planning"] = time.perf_counter() - clock
+
+    say("force simulation along the trajectory")
+    clock = time.perf_counter()
+    signals = compute_force_signals(job, path, trajectory)
+    trace = simulate_signals(
+        job.controller,
+        signals["f_d"],
+        signals["k_e"],
+        signals["y_e"],
+        disturbance_N=signals["disturbance"],
+        initial_position_m=0.0,
+    )
+    timings["force_simulation"] = time.perf_counter() - clock
+
+    segments = _segment_statistics(job, trajectory, trace)
+    peak = float(np.max(trace.f_contact_N))
+    report: dict[str, Any] = {
+        "job": job.name,
+        "source": job.source,
+        "workpiece": job.workpiece.name,
+        "path_length_m": plan.report["path_length_m"],
+        "duration_s": trajectory.duration_s,
+        "planner": plan.report,
+        "force": {
+            "per_segment": segments,
+            "peak_N": peak,
+            "force_limit_N": job.controller.force_limit_N,
+            "safety_margin_N": job.controller.force_limit_N - peak,
+            "first_contact_s": _first_time(trace.t_s, trace.f_contact_N > 0.0),
+        },
+        "checks": {
+            "force_within_limit": peak <= job.controller.force_limit_N,
+            "trajectory_within_limits": True,  # the planner raises otherwise
+        },
+    }
+
+    say("writing outputs")
+    clock = time.perf_counter()
+    g = robot.geometry
+    with StagedOutput(out_dir) as out:
+        write_trajectory_csv(out.path("trajectory.csv"), trajectory)
+        write_force_csv(out.path("force.csv"), trace, trajectory.s_m)
+        plot_force(trace, out.path("force.png"), title=f"{job.name}: contact force along the path")
+        plot_trajectory(
+            trajectory.t_s,
+            trajectory.feed_m_s,
+            trajectory.actuators,
+            trajectory.actuator_velocity,
+            g.actuator_lower,
+            g.actuator_upper,
+            g.actuator_velocity_limit,
+            out.path("trajectory.png"),
+            title=f"{job.name}: feed and actuators",
+        )
+        timings["outputs"] = time.perf_counter() - clock
+        timings["total"] = time.perf_counter() - start
+        report["runtime_s"] = timings
+        out.write_json("report.json", report)
+    return JobResult(plan, trace, report)
+
+
+def _first_time(t: np.ndarray, mask: np.ndarray) -> float | None:
+    hits = np.flatnonzero(mask)
+    return float(t[hits[0]]) if hits.size else None

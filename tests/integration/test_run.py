@@ -1,0 +1,97 @@
+"""`polishplan run` end to end: files, contracts, force along the path, bad input."""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from process.cli import main as polishplan
+from process.force_csv import read_force_csv
+from process.trajectory_csv import TRAJECTORY_COLUMNS, read_trajectory_csv
+
+ROOT = Path(__file__).parents[2]
+FILES = ["force.csv", "force.png", "report.json", "trajectory.csv", "trajectory.png"]
+
+
+@pytest.fixture(scope="module")
+def default_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("default")
+    assert polishplan(["run", "--out", str(out)]) == 0
+    return out
+
+
+def test_default_job_writes_every_file(default_run: Path) -> None:
+    assert sorted(p.name for p in default_run.iterdir()) == FILES
+    header = (default_run / "trajectory.csv").read_text().split("\n", 1)[0]
+    assert tuple(header.split(",")) == TRAJECTORY_COLUMNS
+    report = json.loads((default_run / "report.json").read_text())
+    assert report["checks"] == {"force_within_limit": True, "trajectory_within_limits": True}
+    assert report["planner"]["feed"]["fraction_within_1_percent"] == 1.0
+
+
+def test_default_run_files_agree(default_run: Path) -> None:
+    trajectory = read_trajectory_csv(default_run / "trajectory.csv")
+    force = read_force_csv(default_run / "force.csv")
+    np.testing.assert_allclose(trajectory["t_s"], force["t_s"])
+    assert set(trajectory["segment"]) == {"approach", "polish", "retract"}
+    polish = trajectory["segment"] == "polish"
+    # On the plate, 10 N within +-1 N once loaded (the first 0.3 s load the pad).
+    start = trajectory["t_s"][polish][0]
+    loaded = polish & (force["t_s"] > start + 0.3)
+    assert np.max(np.abs(force["f_contact_N"][loaded] - 10.0)) < 1.0
+    assert np.all(force["f_desired_N"][~polish] == 0.0)
+
+
+def test_force_with_height_error_and_board_aluminium_change(tmp_path: Path) -> None:
+    job = ROOT / "examples" / "plate_board_aluminium.toml"
+    assert polishplan(["run", str(job), "--out", str(tmp_path)]) == 0
+    force = read_force_csv(tmp_path / "force.csv")
+    t, f, f_d, k = (
+        force["t_s"],
+        force["f_contact_N"],
+        force["f_desired_N"],
+        force["k_e_true_N_per_m"],
+    )
+    polish = f_d > 0
+    changing = np.zeros(t.size, dtype=bool)  # while the pad crosses a board/aluminium edge
+    moving = np.flatnonzero(np.abs(np.diff(k)) > 0)
+    for i in moving:
+        changing |= np.abs(t - t[i]) < 0.1
+    start = t[polish][0]
+    stated = polish & ~changing & (t > start + 0.3)
+    assert np.max(np.abs(f[stated] - f_d[stated])) < 1.0  # within +-1 N ...
+    crossing = polish & changing
+    assert np.max(np.abs(f[crossing] - f_d[crossing])) < 2.0  # ... and within 2 N while crossing
+    outside = np.flatnonzero(polish & (np.abs(f - f_d) > 1.0) & (t > start + 0.3))
+    runs = np.split(outside, np.flatnonzero(np.diff(outside) > 1) + 1) if outside.size else []
+    assert all(len(run) * 1e-3 <= 0.05 for run in runs)  # no excursion longer than 50 ms
+    assert np.any(k == 3000.0) and np.any(k == 20000.0)
+
+
+@pytest.mark.parametrize(
+    ("edit", "pattern"),
+    [
+        (("outer_radius_m = 0.150", "outer_radius_m = -0.15"), r"path\.outer_radius_m = -0\.15"),
+        (
+            ("translation_m = [0.0, 0.0, 0.0]", "translation_m = [0.9, 0.0, 0.0]"),
+            r"path unreachable from s = ",
+        ),
+        (("outer_radius_m = 0.150", "outer_radius_m = 0.250"), r"leaves the plate"),
+    ],
+)
+def test_bad_jobs_exit_2_and_change_nothing(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], edit: tuple[str, str], pattern: str
+) -> None:
+    job = tmp_path / "job.toml"
+    job.write_text((ROOT / "examples" / "aluminium_plate.toml").read_text().replace(*edit, 1))
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "report.json").write_text("an earlier run")
+    assert polishplan(["run", str(job), "--out", str(out)]) == 2
+    assert re.search(pattern, capsys.readouterr().err)
+    assert sorted(p.name for p in out.iterdir()) == ["report.json"]
+    assert (out / "report.json").read_text() == "an earlier run"
