@@ -99,7 +99,7 @@ def _command_run(args: argparse.Namespace) -> int:
 
     def progress(message: str) -> None:
         stage["n"] += 1
-        print(f"  [{stage['n']}/3] {message} ...", flush=True)
+        print(f"  [{stage['n']}/4] {message} ...", flush=True)
 
     from planner import LimitViolationError
 
@@ -146,8 +146,15 @@ def _command_run(args: argparse.Namespace) -> int:
         ),
         ("runtime", f"{time.perf_counter() - clock['t']:.2f} s"),
         (
+            "motion program",
+            f"PROG {', '.join(map(str, report['program']['programs']))}: "
+            f"{report['program']['pvt_segments']} PVT segments, tip within "
+            f"{report['program']['max_tip_deviation_m'] * 1e3:.4f} mm of the plan",
+        ),
+        (
             "outputs",
-            f"{args.out}/{{trajectory.csv, force.csv, report.json, force.png, trajectory.png}}",
+            f"{args.out}/{{trajectory.csv, program.pmc, force.csv, report.json, force.png, "
+            "trajectory.png}",
         ),
     ]
     _print_table(rows)
@@ -155,6 +162,51 @@ def _command_run(args: argparse.Namespace) -> int:
         print("polishplan run: a check failed (see report.json, checks)", file=sys.stderr)
         return EXIT_CHECK_FAILED
     return EXIT_OK
+
+
+def _command_check_program(args: argparse.Namespace) -> int:
+    from process.program_check import ProgramSyntaxError, check_program
+    from robot_description import HybridRobot, load_geometry
+
+    robot = HybridRobot(load_geometry(args.robot)) if args.robot else HybridRobot()
+    result = check_program(args.program, robot)
+    figures = result.figures
+    rows = [("program", args.program)]
+    if "pvt_segments" in figures:
+        rows.append(("PVT segments", str(figures["pvt_segments"])))
+    if "duration_s" in figures:
+        rows.append(("duration", f"{figures['duration_s']:.3f} s"))
+        rows.append(
+            (
+                "peak speed / acceleration use",
+                f"{figures['peak_speed_usage']:.0%} / {figures['peak_acceleration_usage']:.0%}",
+            )
+        )
+        rows.append(("largest position range use", f"{max(figures['limit_usage'].values()):.0%}"))
+    if "max_tip_deviation_m" in figures:
+        rows.append(
+            ("tip deviation from the plan", f"{figures['max_tip_deviation_m'] * 1e3:.5f} mm")
+        )
+    _print_table(rows)
+    for warning in result.warnings:
+        print(f"  warning: {warning}")
+    for error in result.errors:
+        print(f"polishplan check-program: {error}", file=sys.stderr)
+    if result.valid:
+        print(
+            "  valid: syntax, limits, continuity"
+            + (", path" if "max_tip_deviation_m" in figures else "")
+        )
+        return EXIT_OK
+    syntax = any(
+        e.startswith("line")
+        and "exceeds" not in e
+        and "jumps" not in e
+        and "from the planned" not in e
+        for e in result.errors
+    )
+    del ProgramSyntaxError
+    return EXIT_BAD_INPUT if syntax else EXIT_CHECK_FAILED
 
 
 def _not_yet(name: str, issue: int) -> int:
@@ -171,7 +223,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command == "run":
             return _command_run(args)
         if args.command == "check-program":
-            return _not_yet("check-program", 5)
+            return _command_check_program(args)
         return _not_yet("view", 6)
     except ValueError as exc:  # every bad-input error of the packages subclasses ValueError
         print(f"polishplan {args.command}: error: {exc}", file=sys.stderr)

@@ -20,6 +20,8 @@ Schema (every table optional except where noted; unknown keys are errors):
                  the workpiece's u and v axes), stiffness_N_per_m (default k_e)
     [[surface.stiffness_regions]]  u_min_m, u_max_m, v_min_m, v_max_m, stiffness_N_per_m
     [tool]       pad_radius_m, revolution_rpm, rotation_rpm, eccentricity_m
+    [export]     program_number, coordinate_system, counts_per_mm, counts_per_degree,
+                 force_variable, segment_time_ms, lines_per_program, approach_time_ms
 """
 
 from __future__ import annotations
@@ -51,6 +53,7 @@ from planner import (
     Workpiece,
 )
 from process.exceptions import JobError
+from process.motion_program import ExportSettings
 from robot_description import GeometryError, RobotGeometry, load_geometry
 
 __all__ = [
@@ -206,6 +209,7 @@ class Job:
     nominal_piston_m: float
     surface: SurfaceModel = field(default_factory=SurfaceModel)
     tool: ToolParams = field(default_factory=lambda: ToolParams())
+    export: ExportSettings = field(default_factory=ExportSettings)
 
 
 def _table(data: dict[str, Any], key: str, allowed: set[str], prefix: str = "") -> dict[str, Any]:
@@ -407,7 +411,7 @@ def _surface(data: dict[str, Any]) -> SurfaceModel:
 
 def parse_job(data: dict[str, Any], source: str, base: Path) -> Job:
     """Build a job from parsed TOML (paths relative to `base`)."""
-    allowed = {"job", "robot", "workpiece", "path", "planner", "force", "surface", "tool"}
+    allowed = {"job", "robot", "workpiece", "path", "planner", "force", "surface", "tool", "export"}
     unknown = sorted(set(data) - allowed)
     if unknown:
         raise JobError(f"{unknown[0]}: unknown table (allowed: {', '.join(sorted(allowed))})")
@@ -452,6 +456,9 @@ def parse_job(data: dict[str, Any], source: str, base: Path) -> Job:
             controller, adaptive=_replace(controller.adaptive, initial_position_m=float(nominal))
         )
     tool = _build(ToolParams, _table(data, "tool", _names(ToolParams)), "tool", "tool")
+    export = _build(
+        ExportSettings, _table(data, "export", _names(ExportSettings)), "export", "export"
+    )
     name = job_table.get("name", Path(source).stem)
     return Job(
         name=str(name),
@@ -467,6 +474,7 @@ def parse_job(data: dict[str, Any], source: str, base: Path) -> Job:
         nominal_piston_m=float(nominal),
         surface=_surface(data),
         tool=tool,
+        export=export,
     )
 
 

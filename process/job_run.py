@@ -30,6 +30,7 @@ from planner import (
 )
 from process.force_csv import write_force_csv
 from process.job import Job
+from process.motion_program import build_motion_program
 from process.plots import plot_force, plot_trajectory
 from process.staged_output import StagedOutput
 from process.trajectory_csv import write_trajectory_csv
@@ -160,11 +161,21 @@ def run_job(job: Job, out_dir: str | Path, progress: Progress | None = None) -> 
         },
     }
 
+    say("exporting the motion program")
+    clock = time.perf_counter()
+    export = build_motion_program(robot, trajectory, signals["f_d"], job.export, job_name=job.name)
+    report["program"] = export.report
+    report["checks"]["program_within_tolerance"] = (
+        export.max_tip_deviation_m <= job.export.path_tolerance_m
+    )
+    timings["export"] = time.perf_counter() - clock
+
     say("writing outputs")
     clock = time.perf_counter()
     g = robot.geometry
     with StagedOutput(out_dir) as out:
         write_trajectory_csv(out.path("trajectory.csv"), trajectory)
+        out.write_text("program.pmc", export.text)
         write_force_csv(out.path("force.csv"), trace, trajectory.s_m)
         plot_force(trace, out.path("force.png"), title=f"{job.name}: contact force along the path")
         plot_trajectory(

@@ -1,0 +1,312 @@
+"""Export the trajectory as a Turbo PMAC motion program (shared `pmac_motion_program.md`).
+
+Joint space: legs on U, V, W in mm, wrist on A, B in degrees. The program first moves to the
+trajectory's first point with a timed LINEAR move, dwells, then runs the whole trajectory as PVT
+segments (positions and velocities at segment boundaries; the controller interpolates each
+segment as the cubic through (p0, v0) -> (p1, v1)). Boundaries fall every `segment_time_ms` and
+at every rest point; a segment whose cubic would leave the planned tool path by more than the
+tolerance is halved until it does not. The force setpoint is an M-variable assigned
+synchronously (`M500==...`) at the boundary where it changes. Long jobs are split into several
+PROG numbers at rest points.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import hashlib
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from planner import Trajectory
+from process.exceptions import JobError
+from robot_description import HybridRobot
+
+__all__ = [
+    "AXES",
+    "ExportSettings",
+    "ProgramExport",
+    "build_motion_program",
+    "compute_hermite",
+]
+
+FloatArray = NDArray[np.float64]
+AXES = ("U", "V", "W", "A", "B")
+GENERATOR = "polishplan 0.1.0"
+RESERVED_PROGRAMS = range(1000, 1004)
+
+
+@dataclass(frozen=True, kw_only=True)
+class ExportSettings:
+    """Attributes:
+    program_number: First PROG number (1-32767, not 1000-1003).
+    coordinate_system: &n of the program.
+    counts_per_mm: Motor counts per mm of the legs.
+    counts_per_degree: Motor counts per degree of the wrist.
+    force_variable: M-variable that carries the force setpoint [N].
+    segment_time_ms: Longest PVT segment [ms].
+    lines_per_program: Most move lines in one PROG before splitting at a rest point.
+    approach_time_ms: Duration of the timed move to the first point [ms].
+    path_tolerance_m: Largest tool-tip deviation of the PVT cubics from the plan [m].
+    """
+
+    program_number: int = 101
+    coordinate_system: int = 1
+    counts_per_mm: float = 1000.0
+    counts_per_degree: float = 100.0
+    force_variable: int = 500
+    segment_time_ms: int = 20
+    lines_per_program: int = 20000
+    approach_time_ms: int = 3000
+    path_tolerance_m: float = 2e-5
+
+    def __post_init__(self) -> None:
+        checks = (
+            ("program_number", 1, 32767),
+            ("coordinate_system", 1, 16),
+            ("force_variable", 0, 8191),
+            ("segment_time_ms", 1, 4095),
+            ("lines_per_program", 10, 10**7),
+            ("approach_time_ms", 1, 10**6),
+        )
+        for key, low, high in checks:
+            value = getattr(self, key)
+            if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+                raise JobError(
+                    f"export.{key} = {value!r}: must be a whole number in [{low}, {high}]"
+                )
+        if self.program_number in RESERVED_PROGRAMS:
+            raise JobError(
+                f"export.program_number = {self.program_number}: 1000-1003 are the controller's "
+                "G/M/T/D-code subroutines"
+            )
+        for key in ("counts_per_mm", "counts_per_degree"):
+            value = getattr(self, key)
+            if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
+                raise JobError(f"export.{key} = {value!r}: must be > 0 [counts]")
+        tol = self.path_tolerance_m
+        if isinstance(tol, bool) or not isinstance(tol, int | float) or not 0 < tol <= 1e-3:
+            raise JobError(f"export.path_tolerance_m = {tol!r}: must be in (0, 0.001] [m]")
+
+
+@dataclass(frozen=True)
+class ProgramExport:
+    """The program text and what the exporter measured."""
+
+    text: str
+    programs: tuple[int, ...]
+    segments: int
+    max_tip_deviation_m: float
+    body_sha256: str
+
+    @property
+    def report(self) -> dict[str, Any]:
+        """The figures for report.json."""
+        return {
+            "programs": list(self.programs),
+            "pvt_segments": self.segments,
+            "max_tip_deviation_m": self.max_tip_deviation_m,
+            "sha256": self.body_sha256,
+        }
+
+
+def compute_hermite(
+    p0: FloatArray,
+    v0: FloatArray,
+    p1: FloatArray,
+    v1: FloatArray,
+    duration: float | FloatArray,
+    tau: FloatArray,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The PVT cubic through (p0, v0) -> (p1, v1) over `duration`, at local times tau.
+
+    Everything broadcasts against tau[:, None] (one row per time, one column per axis):
+    positions, velocities and accelerations come back as len(tau) x axes.
+    """
+    h = np.asarray(duration, dtype=float)
+    if h.ndim == 1:
+        h = h[:, None]
+    t = np.asarray(tau, dtype=float)[:, None]
+    dp = p1 - p0
+    c2 = (3 * dp - (2 * v0 + v1) * h) / h**2
+    c3 = (-2 * dp + (v0 + v1) * h) / h**3
+    position = p0 + v0 * t + c2 * t**2 + c3 * t**3
+    velocity = v0 + 2 * c2 * t + 3 * c3 * t**2
+    acceleration = 2 * c2 + 6 * c3 * t
+    return position, velocity, acceleration
+
+
+def _to_user(actuators: FloatArray) -> FloatArray:
+    """m, rad -> mm, deg."""
+    out = np.asarray(actuators, dtype=float).copy()
+    out[..., :3] *= 1e3
+    out[..., 3:] = np.degrees(out[..., 3:])
+    return out
+
+
+def _boundaries(trajectory: Trajectory, steps: int, rest: NDArray[np.bool_]) -> list[int]:
+    """Sample indices of the segment boundaries: every `steps` samples and at rest points."""
+    n = trajectory.t_s.size
+    marks = set(range(0, n, steps)) | {n - 1}
+    marks |= set(np.flatnonzero(rest).tolist())
+    return sorted(marks)
+
+
+def _refine(
+    robot: HybridRobot,
+    trajectory: Trajectory,
+    bounds: list[int],
+    tolerance: float,
+) -> tuple[list[int], float]:
+    """Halve the segments whose cubic leaves the planned tip path by more than `tolerance`."""
+    a, v = trajectory.actuators, trajectory.actuator_velocity
+    dt = float(trajectory.t_s[1] - trajectory.t_s[0])
+    while True:
+        starts = np.array(bounds[:-1])
+        ends = np.array(bounds[1:])
+        worst = np.zeros(starts.size)
+        # Re-interpolate every segment at the servo samples, in one vectorised pass.
+        index = np.concatenate([np.arange(s, e + 1) for s, e in zip(starts, ends, strict=True)])
+        owner = np.concatenate(
+            [np.full(e - s + 1, k) for k, (s, e) in enumerate(zip(starts, ends, strict=True))]
+        )
+        tau = (index - starts[owner]) * dt
+        duration = ((ends - starts) * dt)[owner]
+        cubic, _, _ = compute_hermite(
+            a[starts[owner]], v[starts[owner]], a[ends[owner]], v[ends[owner]], duration, tau
+        )
+        q = robot.compute_joints_from_actuators(cubic, trajectory.q[index])
+        tips = robot.compute_tool_pose(q).tip_position_m
+        deviation = np.linalg.norm(tips - trajectory.tip_position_m[index], axis=1)
+        np.maximum.at(worst, owner, deviation)
+        bad = np.flatnonzero((worst > tolerance) & (ends - starts > 1))
+        if bad.size == 0:
+            return bounds, float(np.max(worst))
+        extra = {int((starts[k] + ends[k]) // 2) for k in bad}
+        bounds = sorted(set(bounds) | extra)
+
+
+def _number(value: float, decimals: int) -> str:
+    text = f"{value:.{decimals}f}"
+    return "0." + "0" * decimals if text == "-0." + "0" * decimals else text
+
+
+def build_motion_program(
+    robot: HybridRobot,
+    trajectory: Trajectory,
+    force_setpoint_N: FloatArray,
+    settings: ExportSettings | None = None,
+    *,
+    job_name: str = "job",
+    now: _dt.datetime | None = None,
+) -> ProgramExport:
+    """The program text for `trajectory` with the force setpoint per sample.
+
+    Raises:
+        JobError: A stretch between rest points needs more lines than `lines_per_program`.
+    """
+    settings = ExportSettings() if settings is None else settings
+    dt = float(trajectory.t_s[1] - trajectory.t_s[0])
+    steps = max(1, round(settings.segment_time_ms * 1e-3 / dt))
+    speed = np.abs(trajectory.actuator_velocity) / robot.geometry.actuator_velocity_limit
+    rest = np.max(speed, axis=1) < 1e-6
+    rest[0] = rest[-1] = True
+    force = np.asarray(force_setpoint_N, dtype=float)
+    changes = np.flatnonzero(np.diff(force) != 0.0) + 1
+    bounds = _boundaries(trajectory, steps, rest)
+    bounds = sorted(set(bounds) | set(changes.tolist()))
+    bounds, deviation = _refine(robot, trajectory, bounds, settings.path_tolerance_m)
+
+    user_p = _to_user(trajectory.actuators)
+    user_v = _to_user(trajectory.actuator_velocity)
+    decimals = (4, 4, 4, 5, 5)
+    mvar = settings.force_variable
+
+    def move(i: int) -> str:
+        return " ".join(
+            f"{axis}{_number(user_p[i, j], decimals[j])}:{_number(user_v[i, j], decimals[j])}"
+            for j, axis in enumerate(AXES)
+        )
+
+    # Split into programs at rest points when one would hold too many lines.
+    parts: list[list[str]] = [[]]
+    starts_of_parts = [0]
+    current_time = None
+    current_force = float(force[0])
+    count = 0
+    rest_set = set(np.flatnonzero(rest).tolist())
+    for k in range(1, len(bounds)):
+        i0, i1 = bounds[k - 1], bounds[k]
+        if count >= settings.lines_per_program and i0 in rest_set:
+            parts.append([])
+            starts_of_parts.append(i0)
+            count = 0
+            current_time = None
+        lines = parts[-1]
+        if float(force[i0]) != current_force or (count == 0 and len(parts) > 1):
+            current_force = float(force[i0])
+            lines.append(f"M{mvar}=={_number(current_force, 4)}")
+        duration_ms = (i1 - i0) * dt * 1e3
+        if duration_ms != current_time:
+            lines.append(f"PVT{_number(duration_ms, 4).rstrip('0').rstrip('.')}")
+            current_time = duration_ms
+        lines.append(move(i1))
+        count += 1
+    longest = max(sum(1 for line in part if line[0] == "U") for part in parts)
+    if longest > settings.lines_per_program * 1.5:
+        raise JobError(
+            f"export.lines_per_program = {settings.lines_per_program}: a stretch between rest "
+            f"points needs {longest} lines; raise it"
+        )
+
+    body: list[str] = ["CLOSE", f"&{settings.coordinate_system}"]
+    for j, axis in enumerate(AXES):
+        scale = settings.counts_per_mm if j < 3 else settings.counts_per_degree
+        body.append(f"#{j + 1}->{_number(scale, 4).rstrip('0').rstrip('.')}{axis}")
+    numbers = []
+    for p, lines in enumerate(parts):
+        number = settings.program_number + p
+        if number in RESERVED_PROGRAMS:
+            number += len(RESERVED_PROGRAMS)
+        numbers.append(number)
+        body += [f"OPEN PROG {number}", "CLEAR", "ABS"]
+        if p == 0:
+            first = " ".join(
+                f"{axis}{_number(user_p[0, j], decimals[j])}" for j, axis in enumerate(AXES)
+            )
+            body += [
+                f"M{mvar}==0.0000",
+                f"LINEAR TA200 TS50 TM{settings.approach_time_ms}",
+                first,
+                "DWELL500",
+            ]
+        body += lines
+        if p == len(parts) - 1:
+            body.append(f"M{mvar}==0.0000")
+        body += ["DWELL0", "CLOSE"]
+    body_text = "\n".join(body) + "\n"
+    sha = hashlib.sha256(body_text.encode()).hexdigest()
+    segments = len(bounds) - 1
+    stamp = (now or _dt.datetime.now(_dt.UTC)).strftime("%Y-%m-%dT%H:%M:%SZ")
+    header = [
+        f"; generator: {GENERATOR}",
+        f"; date: {stamp}",
+        f"; job: {job_name}",
+        f"; robot: {robot.geometry.name}",
+        "; axes: U V W = legs 1 2 3 [mm, mm/s]; A B = wrist_1 wrist_2 [deg, deg/s]",
+        f"; scale: {settings.counts_per_mm:g} counts/mm, {settings.counts_per_degree:g} counts/deg",
+        f"; force setpoint: M{mvar} [N], set synchronously at segment boundaries",
+        f"; segments: {segments} PVT, at most {settings.segment_time_ms} ms",
+        f"; programs: {' '.join(str(n) for n in numbers)} (run: "
+        + ", then ".join(f"&{settings.coordinate_system} B{n} R" for n in numbers)
+        + ")",
+        f"; max tool-tip deviation of the PVT cubics from the plan: {deviation * 1e3:.5f} mm",
+        f"; sha256 of the body: {sha}",
+    ]
+    text = "\n".join(header) + "\n" + body_text
+    if math.isnan(deviation):
+        raise JobError("export: the PVT cubics could not be checked against the plan")
+    return ProgramExport(text, tuple(numbers), segments, deviation, sha)
