@@ -99,7 +99,7 @@ def _command_run(args: argparse.Namespace) -> int:
 
     def progress(message: str) -> None:
         stage["n"] += 1
-        print(f"  [{stage['n']}/4] {message} ...", flush=True)
+        print(f"  [{stage['n']}/6] {message} ...", flush=True)
 
     from planner import LimitViolationError
 
@@ -113,6 +113,7 @@ def _command_run(args: argparse.Namespace) -> int:
     feed = planner["feed"]
     polish = report["force"]["per_segment"]["polish"]
     usage = planner["verification"]
+    effect = report["removal"]["force_error_effect"]
     rows = [
         ("job", f"{report['job']} on the {report['workpiece']}"),
         ("path length", f"{report['path_length_m']:.4f} m"),
@@ -144,6 +145,12 @@ def _command_run(args: argparse.Namespace) -> int:
             "peak force / safety margin",
             f"{report['force']['peak_N']:.2f} N / {report['force']['safety_margin_N']:.2f} N",
         ),
+        (
+            "removal (Preston)",
+            f"peak {report['removal']['peak_depth_m'] * 1e9:.1f} nm, mean along the path "
+            f"{report['removal']['mean_depth_along_path_m'] * 1e9:.1f} nm; force error changes "
+            f"it by {100 * effect['relative_rms_along_path']:.2f} % rms",
+        ),
         ("runtime", f"{time.perf_counter() - clock['t']:.2f} s"),
         (
             "motion program",
@@ -153,8 +160,8 @@ def _command_run(args: argparse.Namespace) -> int:
         ),
         (
             "outputs",
-            f"{args.out}/{{trajectory.csv, program.pmc, force.csv, report.json, force.png, "
-            "trajectory.png}",
+            f"{args.out}/{{trajectory.csv, program.pmc, force.csv, removal.csv, report.json, "
+            "force.png, trajectory.png, removal.png}",
         ),
     ]
     _print_table(rows)

@@ -20,6 +20,7 @@ Schema (every table optional except where noted; unknown keys are errors):
                  the workpiece's u and v axes), stiffness_N_per_m (default k_e)
     [[surface.stiffness_regions]]  u_min_m, u_max_m, v_min_m, v_max_m, stiffness_N_per_m
     [tool]       pad_radius_m, revolution_rpm, rotation_rpm, eccentricity_m
+    [preston]    coefficient_m2_per_N, grid_step_m
     [export]     program_number, coordinate_system, counts_per_mm, counts_per_degree,
                  force_variable, segment_time_ms, lines_per_program, approach_time_ms
 """
@@ -59,6 +60,7 @@ from robot_description import GeometryError, RobotGeometry, load_geometry
 __all__ = [
     "DEFAULT_JOB_PATH",
     "Job",
+    "PrestonParams",
     "StiffnessRegion",
     "SurfaceModel",
     "ToolParams",
@@ -192,6 +194,26 @@ class ToolParams:
             raise JobError(f"tool.eccentricity_m = {e!r}: must be in [0, 0.2] [m]")
 
 
+@dataclass(frozen=True, kw_only=True)
+class PrestonParams:
+    """Attributes:
+    coefficient_m2_per_N: Preston's k_p, removal depth per pressure and sliding distance
+        (ceria on glass: of the order of 1e-13) [m^2/N].
+    grid_step_m: Spacing of the removal map [m].
+    """
+
+    coefficient_m2_per_N: float = 1.0e-13
+    grid_step_m: float = 0.001
+
+    def __post_init__(self) -> None:
+        k = self.coefficient_m2_per_N
+        if isinstance(k, bool) or not isinstance(k, int | float) or not 0 < k <= 1e-9:
+            raise JobError(f"preston.coefficient_m2_per_N = {k!r}: must be in (0, 1e-09] [m^2/N]")
+        h = self.grid_step_m
+        if isinstance(h, bool) or not isinstance(h, int | float) or not 1e-4 <= h <= 0.01:
+            raise JobError(f"preston.grid_step_m = {h!r}: must be in [0.0001, 0.01] [m]")
+
+
 @dataclass(frozen=True, kw_only=True, eq=False)
 class Job:
     """A validated job (SI units)."""
@@ -210,6 +232,7 @@ class Job:
     surface: SurfaceModel = field(default_factory=SurfaceModel)
     tool: ToolParams = field(default_factory=lambda: ToolParams())
     export: ExportSettings = field(default_factory=ExportSettings)
+    preston: PrestonParams = field(default_factory=PrestonParams)
 
 
 def _table(data: dict[str, Any], key: str, allowed: set[str], prefix: str = "") -> dict[str, Any]:
@@ -411,7 +434,18 @@ def _surface(data: dict[str, Any]) -> SurfaceModel:
 
 def parse_job(data: dict[str, Any], source: str, base: Path) -> Job:
     """Build a job from parsed TOML (paths relative to `base`)."""
-    allowed = {"job", "robot", "workpiece", "path", "planner", "force", "surface", "tool", "export"}
+    allowed = {
+        "job",
+        "robot",
+        "workpiece",
+        "path",
+        "planner",
+        "force",
+        "surface",
+        "tool",
+        "preston",
+        "export",
+    }
     unknown = sorted(set(data) - allowed)
     if unknown:
         raise JobError(f"{unknown[0]}: unknown table (allowed: {', '.join(sorted(allowed))})")
@@ -459,6 +493,9 @@ def parse_job(data: dict[str, Any], source: str, base: Path) -> Job:
     export = _build(
         ExportSettings, _table(data, "export", _names(ExportSettings)), "export", "export"
     )
+    preston = _build(
+        PrestonParams, _table(data, "preston", _names(PrestonParams)), "preston", "preston"
+    )
     name = job_table.get("name", Path(source).stem)
     return Job(
         name=str(name),
@@ -475,6 +512,7 @@ def parse_job(data: dict[str, Any], source: str, base: Path) -> Job:
         surface=_surface(data),
         tool=tool,
         export=export,
+        preston=preston,
     )
 
 

@@ -31,8 +31,10 @@ from planner import (
 from process.force_csv import write_force_csv
 from process.job import Job
 from process.motion_program import build_motion_program
-from process.plots import plot_force, plot_trajectory
+from process.plots import plot_force, plot_removal, plot_trajectory
+from process.removal import PlanetaryHead, RemovalMap, compute_removal_map
 from process.staged_output import StagedOutput
+from process.tables import write_csv_columns
 from process.trajectory_csv import write_trajectory_csv
 from robot_description import HybridRobot
 
@@ -161,6 +163,12 @@ def run_job(job: Job, out_dir: str | Path, progress: Progress | None = None) -> 
         },
     }
 
+    say("Preston removal")
+    clock = time.perf_counter()
+    removal, removal_report = _compute_removal(job, trajectory, trace, signals["f_d"])
+    report["removal"] = removal_report
+    timings["removal"] = time.perf_counter() - clock
+
     say("exporting the motion program")
     clock = time.perf_counter()
     export = build_motion_program(robot, trajectory, signals["f_d"], job.export, job_name=job.name)
@@ -176,6 +184,16 @@ def run_job(job: Job, out_dir: str | Path, progress: Progress | None = None) -> 
     with StagedOutput(out_dir) as out:
         write_trajectory_csv(out.path("trajectory.csv"), trajectory)
         out.write_text("program.pmc", export.text)
+        _write_removal_csv(out.path("removal.csv"), removal, job.workpiece.aperture_radius_m)
+        plot_removal(
+            removal.u_m,
+            removal.v_m,
+            removal.depth_m,
+            _local_uv(job, trajectory.tip_position_m[trajectory.mask("polish")]),
+            job.workpiece.aperture_radius_m,
+            out.path("removal.png"),
+            title=f"{job.name}: predicted removal (Preston)",
+        )
         write_force_csv(out.path("force.csv"), trace, trajectory.s_m)
         plot_force(trace, out.path("force.png"), title=f"{job.name}: contact force along the path")
         plot_trajectory(
@@ -194,6 +212,68 @@ def run_job(job: Job, out_dir: str | Path, progress: Progress | None = None) -> 
         report["runtime_s"] = timings
         out.write_json("report.json", report)
     return JobResult(plan, trace, report)
+
+
+def _local_uv(job: Job, points_m: np.ndarray) -> np.ndarray:
+    m = job.workpiece.placement.matrix
+    return ((points_m - m[:3, 3]) @ m[:3, :3])[:, :2]
+
+
+def _compute_removal(
+    job: Job, trajectory: Trajectory, trace: ForceTrace, desired_N: np.ndarray
+) -> tuple[RemovalMap, dict[str, Any]]:
+    """Removal with the simulated force, and the same run at exactly the desired force."""
+    tool = job.tool
+    head = PlanetaryHead.from_rpm(
+        tool.pad_radius_m, tool.revolution_rpm, tool.rotation_rpm, tool.eccentricity_m
+    )
+    uv = _local_uv(job, trajectory.tip_position_m)
+    half = job.workpiece.aperture_radius_m + head.reach_m
+    dt = job.controller.dt_s
+    common = {"half_width_m": half, "step_m": job.preston.grid_step_m}
+    k_p = job.preston.coefficient_m2_per_N
+    actual = compute_removal_map(head, k_p, uv, trace.f_contact_N, dt, **common)
+    ideal = compute_removal_map(head, k_p, uv, desired_N, dt, **common)
+    polish = trajectory.mask("polish")
+    step = job.preston.grid_step_m
+    index = np.clip(
+        np.round((uv[polish] - actual.u_m[0]) / step).astype(int), 0, actual.u_m.size - 1
+    )
+    along = actual.depth_m[index[:, 0], index[:, 1]]
+    along_ideal = ideal.depth_m[index[:, 0], index[:, 1]]
+    difference = actual.depth_m - ideal.depth_m
+    return actual, {
+        "peak_depth_m": float(np.max(actual.depth_m)),
+        "mean_depth_along_path_m": float(np.mean(along)),
+        "min_depth_along_path_m": float(np.min(along)),
+        "max_depth_along_path_m": float(np.max(along)),
+        "ideal_mean_depth_along_path_m": float(np.mean(along_ideal)),
+        "force_error_effect": {
+            "max_abs_depth_difference_m": float(np.max(np.abs(difference))),
+            "relative_rms_along_path": float(
+                np.sqrt(np.mean((along - along_ideal) ** 2)) / max(np.mean(along_ideal), 1e-30)
+            ),
+        },
+        "tif": {
+            "pad_radius_m": head.pad_radius_m,
+            "eccentricity_m": head.eccentricity_m,
+            "revolution_rad_s": head.revolution_rad_s,
+            "rotation_rad_s": head.rotation_rad_s,
+            "preston_m2_per_N": k_p,
+        },
+        "grid_step_m": step,
+    }
+
+
+def _write_removal_csv(path: Path, removal: RemovalMap, radius_m: float) -> None:
+    u, v = np.meshgrid(removal.u_m, removal.v_m, indexing="ij")
+    inside = np.hypot(u, v) <= radius_m
+    write_csv_columns(
+        path,
+        ("u_m", "v_m", "depth_m"),
+        [u[inside], v[inside], removal.depth_m[inside]],
+        ("%.4f", "%.4f", "%.6e"),
+    )
 
 
 def _first_time(t: np.ndarray, mask: np.ndarray) -> float | None:

@@ -13,7 +13,7 @@ import numpy as np
 
 from force_control import ForceTrace
 
-__all__ = ["plot_force", "plot_force_comparison", "plot_trajectory"]
+__all__ = ["plot_force", "plot_force_comparison", "plot_removal", "plot_trajectory"]
 
 
 def _stiffness_changes(trace: ForceTrace) -> np.ndarray:
@@ -126,6 +126,40 @@ def plot_trajectory(
     for ax in axes:
         ax.grid(alpha=0.3)
     fig.text(0.01, 0.005, "red dashed: limits", fontsize=8, color="red")
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def plot_removal(
+    u_m: np.ndarray,
+    v_m: np.ndarray,
+    depth_m: np.ndarray,
+    path_uv_m: np.ndarray,
+    radius_m: float,
+    path: str | Path,
+    *,
+    title: str,
+) -> None:
+    """The removal map [nm] on the workpiece, the path drawn over it."""
+    fig, ax = plt.subplots(figsize=(7.5, 6.5), dpi=110)
+    extent = (u_m[0] * 1e3, u_m[-1] * 1e3, v_m[0] * 1e3, v_m[-1] * 1e3)
+    image = ax.imshow(1e9 * depth_m.T, origin="lower", extent=extent, cmap="viridis")
+    ax.plot(
+        1e3 * path_uv_m[:, 0],
+        1e3 * path_uv_m[:, 1],
+        color="white",
+        lw=0.5,
+        alpha=0.6,
+        label="tool path",
+    )
+    circle = plt.Circle((0.0, 0.0), 1e3 * radius_m, fill=False, color="white", ls="--", lw=0.8)
+    ax.add_patch(circle)
+    ax.set_xlabel("u [mm]")
+    ax.set_ylabel("v [mm]")
+    ax.set_title(title)
+    ax.legend(loc="upper right", fontsize=8)
+    fig.colorbar(image, ax=ax, label="removal depth [nm]")
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)

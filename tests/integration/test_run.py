@@ -14,7 +14,16 @@ from process.force_csv import read_force_csv
 from process.trajectory_csv import TRAJECTORY_COLUMNS, read_trajectory_csv
 
 ROOT = Path(__file__).parents[2]
-FILES = ["force.csv", "force.png", "report.json", "trajectory.csv", "trajectory.png"]
+FILES = [
+    "force.csv",
+    "force.png",
+    "program.pmc",
+    "removal.csv",
+    "removal.png",
+    "report.json",
+    "trajectory.csv",
+    "trajectory.png",
+]
 
 
 @pytest.fixture(scope="module")
@@ -29,7 +38,13 @@ def test_default_job_writes_every_file(default_run: Path) -> None:
     header = (default_run / "trajectory.csv").read_text().split("\n", 1)[0]
     assert tuple(header.split(",")) == TRAJECTORY_COLUMNS
     report = json.loads((default_run / "report.json").read_text())
-    assert report["checks"] == {"force_within_limit": True, "trajectory_within_limits": True}
+    assert report["checks"] == {
+        "force_within_limit": True,
+        "trajectory_within_limits": True,
+        "program_within_tolerance": True,
+    }
+    assert report["removal"]["peak_depth_m"] > report["removal"]["mean_depth_along_path_m"] > 0
+    assert report["program"]["max_tip_deviation_m"] < 2e-5
     assert report["planner"]["feed"]["fraction_within_1_percent"] == 1.0
 
 
@@ -44,6 +59,10 @@ def test_default_run_files_agree(default_run: Path) -> None:
     loaded = polish & (force["t_s"] > start + 0.3)
     assert np.max(np.abs(force["f_contact_N"][loaded] - 10.0)) < 1.0
     assert np.all(force["f_desired_N"][~polish] == 0.0)
+
+
+def test_default_program_checks_against_its_trajectory(default_run: Path) -> None:
+    assert polishplan(["check-program", str(default_run / "program.pmc")]) == 0
 
 
 def test_force_with_height_error_and_board_aluminium_change(tmp_path: Path) -> None:

@@ -1,0 +1,172 @@
+"""Material removal by the Preston equation, dz/dt = k_p p v, for the planetary head.
+
+The double-rotor head (paper Fig. 3): the revolution motor turns the pad's centre about the
+tool axis at omega_rev on a circle of radius e (the eccentricity); the rotation motor, carried
+by the revolving frame, turns the pad about its centre at omega_rot relative to that frame.
+A workpiece point x (from the tool axis) under the pad moves relative to it at
+
+    v(x, phi) = omega_rev z x x + omega_rot z x (x - c(phi)),   c(phi) = e (cos phi, sin phi)
+
+so |v| = |(omega_rev + omega_rot) x - omega_rot c(phi)|. The pressure is the contact force over
+the pad's area, p = F / (pi r_p^2) (a flat, uniformly loaded pad). The tool influence function
+(TIF) is the removal rate per unit pressure averaged over the revolution phase,
+TIF(x) = k_p <|v| [|x - c| <= r_p]>_phi, valid when a point stays under the pad for several
+revolutions; the feed (mm/s) is neglected beside the pad's speed (m/s). The removal map is the
+TIF convolved with the force-weighted dwell of the tool on the workpiece's (u, v) plane.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.signal import fftconvolve
+
+__all__ = [
+    "PlanetaryHead",
+    "RemovalMap",
+    "compute_removal_map",
+    "compute_tif_grid",
+    "compute_tif_radial",
+]
+
+FloatArray = NDArray[np.float64]
+PHASES = 720
+"""Revolution phases averaged in the grid TIF."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class PlanetaryHead:
+    """Attributes:
+    pad_radius_m: r_p [m].
+    revolution_rad_s: omega_rev [rad/s].
+    rotation_rad_s: omega_rot, relative to the revolving frame [rad/s].
+    eccentricity_m: e [m].
+    """
+
+    pad_radius_m: float
+    revolution_rad_s: float
+    rotation_rad_s: float
+    eccentricity_m: float
+
+    @classmethod
+    def from_rpm(
+        cls, pad_radius_m: float, revolution_rpm: float, rotation_rpm: float, eccentricity_m: float
+    ) -> PlanetaryHead:
+        """From motor speeds in revolutions per minute."""
+        return cls(
+            pad_radius_m=pad_radius_m,
+            revolution_rad_s=revolution_rpm * 2 * math.pi / 60.0,
+            rotation_rad_s=rotation_rpm * 2 * math.pi / 60.0,
+            eccentricity_m=eccentricity_m,
+        )
+
+    @property
+    def reach_m(self) -> float:
+        """Radius of the area the pad sweeps: e + r_p [m]."""
+        return self.eccentricity_m + self.pad_radius_m
+
+    @property
+    def area_m2(self) -> float:
+        """Pad area pi r_p^2 [m^2]."""
+        return math.pi * self.pad_radius_m**2
+
+
+def compute_tif_grid(head: PlanetaryHead, step_m: float) -> tuple[FloatArray, FloatArray]:
+    """<|v| [under the pad]>_phi on a square grid centred on the tool axis [m/s].
+
+    Returns the kernel (2n+1 x 2n+1) and its axis coordinates [m].
+    """
+    n = math.ceil(head.reach_m / step_m) + 1
+    axis = np.arange(-n, n + 1) * step_m
+    x, y = np.meshgrid(axis, axis, indexing="ij")
+    total = np.zeros_like(x)
+    a = head.revolution_rad_s + head.rotation_rad_s
+    b = head.rotation_rad_s
+    r2 = head.pad_radius_m**2
+    for phi in (np.arange(PHASES) + 0.5) * 2 * math.pi / PHASES:
+        cx, cy = head.eccentricity_m * math.cos(phi), head.eccentricity_m * math.sin(phi)
+        inside = (x - cx) ** 2 + (y - cy) ** 2 <= r2
+        speed = np.hypot(a * x - b * cx, a * y - b * cy)
+        total += np.where(inside, speed, 0.0)
+    return total / PHASES, axis
+
+
+def compute_tif_radial(head: PlanetaryHead, radius_m: float) -> float:
+    """The same average at distance rho from the axis, by quadrature over the phase [m/s].
+
+    Under the pad where cos(psi) >= (rho^2 + e^2 - r_p^2) / (2 rho e); there
+    |v|^2 = A^2 rho^2 + B^2 e^2 - 2 A B rho e cos(psi), A = omega_rev + omega_rot, B = omega_rot.
+    """
+    from scipy.integrate import quad
+
+    rho, e, r = radius_m, head.eccentricity_m, head.pad_radius_m
+    a = head.revolution_rad_s + head.rotation_rad_s
+    b = head.rotation_rad_s
+    if e == 0.0 or rho == 0.0:
+        inside = (rho <= r) if e == 0.0 else (e <= r)
+        return float(np.hypot(a * rho, b * e)) if inside else 0.0
+    bound = (rho**2 + e**2 - r**2) / (2 * rho * e)
+    if bound >= 1.0:
+        return 0.0
+    half = math.pi if bound <= -1.0 else math.acos(bound)
+    value, _ = quad(
+        lambda psi: math.sqrt(
+            max(a * a * rho * rho + b * b * e * e - 2 * a * b * rho * e * math.cos(psi), 0.0)
+        ),
+        -half,
+        half,
+        epsabs=1e-12,
+        epsrel=1e-10,
+    )
+    return value / (2 * math.pi)
+
+
+class RemovalMap(NamedTuple):
+    """Removal depth on a grid of the workpiece's (u, v) plane."""
+
+    u_m: FloatArray
+    v_m: FloatArray
+    depth_m: FloatArray
+
+
+def compute_removal_map(
+    head: PlanetaryHead,
+    preston_m2_per_N: float,
+    uv_m: FloatArray,
+    force_N: FloatArray,
+    dt_s: float,
+    *,
+    half_width_m: float,
+    step_m: float = 1e-3,
+) -> RemovalMap:
+    """Removal depth of a tool at (u, v) with force F at each sample of length dt.
+
+    The force-weighted dwell is deposited on the grid (bilinear), then convolved with the TIF:
+    depth = k_p / (pi r_p^2) * (sum of F dt at each node) * TIF.
+    """
+    n = math.ceil(half_width_m / step_m)
+    axis = np.arange(-n, n + 1) * step_m
+    dwell = np.zeros((axis.size, axis.size))
+    gx = (np.asarray(uv_m)[:, 0] - axis[0]) / step_m
+    gy = (np.asarray(uv_m)[:, 1] - axis[0]) / step_m
+    weight = np.asarray(force_N, dtype=float) * dt_s
+    keep = (gx >= 0) & (gy >= 0) & (gx < axis.size - 1) & (gy < axis.size - 1) & (weight > 0)
+    gx, gy, weight = gx[keep], gy[keep], weight[keep]
+    i, j = np.floor(gx).astype(int), np.floor(gy).astype(int)
+    fx, fy = gx - i, gy - j
+    for di, dj, w in (
+        (0, 0, (1 - fx) * (1 - fy)),
+        (1, 0, fx * (1 - fy)),
+        (0, 1, (1 - fx) * fy),
+        (1, 1, fx * fy),
+    ):
+        np.add.at(dwell, (i + di, j + dj), weight * w)
+    kernel, _ = compute_tif_grid(head, step_m)
+    depth = preston_m2_per_N / head.area_m2 * fftconvolve(dwell, kernel, mode="same")
+    # The FFT leaves round-off of ~1e-16 of the peak where nothing was removed: clear it.
+    depth[depth < 1e-12 * max(float(np.max(depth)), 0.0)] = 0.0
+    return RemovalMap(axis, axis, depth)
