@@ -234,6 +234,7 @@ def run_linear_loop(
     y_e: np.ndarray,
     f_d: np.ndarray,
     noise: np.ndarray,
+    hold: int,
     disturbance: np.ndarray,
     x0: np.ndarray,
     stroke: float,
@@ -245,11 +246,13 @@ def run_linear_loop(
     what chamber b balances), held over each sample like k_e y_e.
     """
     x1, x2, x3 = x0[0], x0[1], x0[2]
+    f_meas = 0.0
     for k in range(f_d.shape[0]):
         gap = x1 - y_e[k]
         in_contact = gap > 0.0
         f_true = k_e[k] * gap if in_contact else 0.0
-        f_meas = f_true + noise[k]
+        if k % hold == 0:  # a new sensor reading; held until the next
+            f_meas = f_true + noise[k]
         u = controller_step(p, s, f_meas, x1, f_d[k])
         out[k, 0] = f_true
         out[k, 1] = f_meas

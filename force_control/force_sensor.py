@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass
 
 from force_control._validation import check_number
+from force_control.exceptions import ScenarioError
 
 __all__ = ["ForceSensorParams"]
 
@@ -15,17 +16,33 @@ class ForceSensorParams:
     """Attributes:
     noise_rms_N: White measurement noise, standard deviation [N].
     cutoff_hz: First-order low-pass in the controller (0: none) [Hz].
+    sample_rate_hz: Rate at which the sensor delivers a new reading, held in between; an
+        integer fraction of the controller's rate (0: every controller sample) [Hz].
     seed: Seed of the noise generator (a run is reproducible).
     """
 
     noise_rms_N: float = 0.0
     cutoff_hz: float = 0.0
+    sample_rate_hz: float = 0.0
     seed: int = 0
 
     def __post_init__(self) -> None:
         check_number("sensor.noise_rms_N", self.noise_rms_N, 0.0, 100.0, "N")
         check_number("sensor.cutoff_hz", self.cutoff_hz, 0.0, 1e6, "Hz")
+        check_number("sensor.sample_rate_hz", self.sample_rate_hz, 0.0, 1e6, "Hz")
         check_number("sensor.seed", self.seed, 0, 2**32 - 1, "-")
+
+    def compute_hold(self, controller_rate_hz: float) -> int:
+        """Controller samples per sensor reading (1: a new reading every sample)."""
+        if self.sample_rate_hz <= 0.0:
+            return 1
+        ratio = controller_rate_hz / self.sample_rate_hz
+        if ratio < 1.0 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
+            raise ScenarioError(
+                f"sensor.sample_rate_hz = {self.sample_rate_hz:g}: must be the controller's rate "
+                f"{controller_rate_hz:g} Hz divided by a whole number [Hz]"
+            )
+        return round(ratio)
 
     def compute_filter_coefficient(self, dt_s: float) -> float:
         """alpha of f+ = f + alpha (f_measured - f): exact for a first-order lag [-]."""

@@ -309,6 +309,7 @@ def run_nonlinear_loop(
     y_e: np.ndarray,
     f_d: np.ndarray,
     noise: np.ndarray,
+    hold: int,
     x0: np.ndarray,
     dt: float,
     n_sub: int,
@@ -316,10 +317,12 @@ def run_nonlinear_loop(
 ) -> None:
     """The closed loop with the nonlinear plant (RK4, n_sub steps per controller sample)."""
     x = x0.copy()
+    f_meas = 0.0
     for k in range(f_d.shape[0]):
         gap = x[0] - y_e[k]
         f_true = k_e[k] * gap if gap > 0.0 else 0.0
-        f_meas = f_true + noise[k]
+        if k % hold == 0:  # a new sensor reading; held until the next
+            f_meas = f_true + noise[k]
         u = controller_step(p, s, f_meas, x[0], f_d[k])
         out[k, 0] = f_true
         out[k, 1] = f_meas

@@ -131,6 +131,7 @@ def simulate_signals(
     t = np.arange(n) * dt
     rng = np.random.default_rng(config.sensor.seed)
     noise = config.sensor.noise_rms_N * rng.standard_normal(n)
+    hold = config.sensor.compute_hold(config.rate_hz)
     controller = ForceController(config)
     controller.reset(initial_position_m)
     out = np.empty((n, 8))
@@ -145,6 +146,7 @@ def simulate_signals(
             y_e,
             f_d,
             noise,
+            hold,
             x0,
             dt,
             NONLINEAR_SUBSTEPS,
@@ -168,6 +170,7 @@ def simulate_signals(
             y_e,
             f_d,
             noise,
+            hold,
             d,
             np.array([initial_position_m, 0.0, 0.0]),
             config.stroke_m,

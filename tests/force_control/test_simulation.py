@@ -59,3 +59,19 @@ def test_bad_simulation_arguments() -> None:
         )
     with pytest.raises(ScenarioError, match=r"measurement not finite"):
         ForceController(ControllerConfig()).step(float("nan"), 0.0, 10.0)
+
+
+def test_sensor_sample_rate_holds_readings() -> None:
+    config = ControllerConfig(sensor=ForceSensorParams(noise_rms_N=0.1, sample_rate_hz=250.0))
+    trace = simulate(config, Profile.constant(10.0), Environment(), 1.0)
+    measured = trace.f_measured_N
+    # A new reading every 4th sample (1 kHz / 250 Hz), held in between.
+    assert np.all(measured[1::4] == measured[0::4][: measured[1::4].size])
+    assert np.any(measured[4::4] != measured[0:-4:4])
+    with pytest.raises(ScenarioError, match=r"sensor\.sample_rate_hz = 300: must be"):
+        simulate(
+            ControllerConfig(sensor=ForceSensorParams(sample_rate_hz=300.0)),
+            Profile.constant(10.0),
+            Environment(),
+            0.1,
+        )
