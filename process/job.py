@@ -17,7 +17,8 @@ Schema (every table optional except where noted; unknown keys are errors):
     [force.controller]        type, force_limit_N, stroke_m, setpoint_bandwidth_rad_s
     [force.controller.impedance | adaptive | position_loop]   as in scenario files
     [surface]    the real surface as the tool meets it: height_offset_m, tilt_rad (about
-                 the workpiece's u and v axes), stiffness_N_per_m (default k_e)
+                 the workpiece's u and v axes), form_error_m (radial polynomial), or
+                 real_mesh_file (a second mesh); stiffness_N_per_m (default k_e)
     [[surface.stiffness_regions]]  u_min_m, u_max_m, v_min_m, v_max_m, stiffness_N_per_m
     [tool]       pad_radius_m, revolution_rpm, rotation_rpm, eccentricity_m
     [preston]    coefficient_m2_per_N, grid_step_m
@@ -96,12 +97,23 @@ class SurfaceModel:
         tilt_rad: Real surface turned about the workpiece's u and v axes [rad].
         stiffness_N_per_m: Contact stiffness (pad + workpiece) outside the regions [N/m].
         regions: Regions of another stiffness; the last that contains a point wins.
+        form_error_m: Radial form error coefficients c_i of (r/R)^(2i), R the workpiece's
+            usable radius [m] (c_1: the power/sag error).
+        real_mesh: The real surface as a second mesh (replaces offset, tilt and form error).
     """
 
     height_offset_m: float = 0.0
     tilt_rad: tuple[float, float] = (0.0, 0.0)
     stiffness_N_per_m: float = 20000.0
     regions: tuple[StiffnessRegion, ...] = ()
+    form_error_m: tuple[float, ...] = ()
+    real_mesh: Workpiece | None = None
+
+    def form_error_at(self, uv: np.ndarray, radius_m: float) -> np.ndarray:
+        """Form error along the normal, sum_i c_i (r / R)^(2 i), i = 1, 2, ... [m]
+        (positive: the real surface stands proud of the nominal one)."""
+        rho2 = np.sum(uv**2, axis=1) / radius_m**2
+        return sum(c * rho2 ** (i + 1) for i, c in enumerate(self.form_error_m)) + 0.0 * rho2
 
     def stiffness_at(self, uv: np.ndarray, pad_radius_m: float = 0.0) -> np.ndarray:
         """k_e under a pad centred at (u, v) points [N/m].
@@ -120,7 +132,10 @@ class SurfaceModel:
         return total / len(offsets)
 
     def real_workpiece(self, nominal: Workpiece) -> Workpiece:
-        """The nominal workpiece with the placement error applied in its own frame."""
+        """The nominal workpiece with the placement error applied in its own frame (or the
+        real mesh, placed like the nominal workpiece)."""
+        if self.real_mesh is not None:
+            return _replace(self.real_mesh, placement=nominal.placement)
         local = np.eye(4)
         a, b = self.tilt_rad
         ca, sa, cb, sb = math.cos(a), math.sin(a), math.cos(b), math.sin(b)
@@ -394,9 +409,18 @@ def _force_profile(force: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
     return s, f
 
 
-def _surface(data: dict[str, Any]) -> SurfaceModel:
+def _surface(data: dict[str, Any], base: Path) -> SurfaceModel:
     table = _table(
-        data, "surface", {"height_offset_m", "tilt_rad", "stiffness_N_per_m", "stiffness_regions"}
+        data,
+        "surface",
+        {
+            "height_offset_m",
+            "tilt_rad",
+            "stiffness_N_per_m",
+            "stiffness_regions",
+            "form_error_m",
+            "real_mesh_file",
+        },
     )
     regions = []
     for i, item in enumerate(table.get("stiffness_regions", [])):
@@ -424,7 +448,27 @@ def _surface(data: dict[str, Any]) -> SurfaceModel:
     tilt = table.get("tilt_rad", [0.0, 0.0])
     if not isinstance(tilt, list) or len(tilt) != 2 or any(abs(float(x)) > 0.1 for x in tilt):
         raise JobError(f"surface.tilt_rad = {tilt!r}: must be 2 angles in [-0.1, 0.1] [rad]")
+    form = table.get("form_error_m", [])
+    if not isinstance(form, list) or not all(
+        isinstance(c, int | float) and not isinstance(c, bool) and abs(c) <= 0.01 for c in form
+    ):
+        raise JobError(
+            f"surface.form_error_m = {form!r}: must be a list of numbers in [-0.01, 0.01] [m]"
+        )
+    real_mesh = None
+    if "real_mesh_file" in table:
+        try:
+            real_mesh = MeshWorkpiece.load(base / str(table["real_mesh_file"]))
+        except PlannerError as exc:
+            raise JobError(str(exc).replace("workpiece.mesh", "surface.real_mesh_file")) from exc
+    if real_mesh is not None and (offset or form or any(float(x) for x in tilt)):
+        raise JobError(
+            "surface.real_mesh_file: a real mesh replaces height_offset_m, tilt_rad and "
+            "form_error_m; give one or the other"
+        )
     return SurfaceModel(
+        form_error_m=tuple(float(c) for c in form),
+        real_mesh=real_mesh,
         height_offset_m=float(offset),
         tilt_rad=(float(tilt[0]), float(tilt[1])),
         stiffness_N_per_m=float(stiffness),
@@ -509,7 +553,7 @@ def parse_job(data: dict[str, Any], source: str, base: Path) -> Job:
         force_s_m=s,
         force_N=f,
         nominal_piston_m=float(nominal),
-        surface=_surface(data),
+        surface=_surface(data, base),
         tool=tool,
         export=export,
         preston=preston,

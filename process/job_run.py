@@ -73,9 +73,12 @@ def compute_force_signals(
     """
     real = job.surface.real_workpiece(job.workpiece)
     delta = real.intersect(trajectory.tip_position_m, trajectory.tool_axis)
-    y_e = np.where(np.isnan(delta), OUT_OF_REACH_M, job.nominal_piston_m + delta)
     m = job.workpiece.placement.matrix
     local = (trajectory.tip_position_m - m[:3, 3]) @ m[:3, :3]
+    # A proud surface is met earlier along the axis (the form error is small: along the normal
+    # and along the axis are the same to second order).
+    delta = delta - job.surface.form_error_at(local[:, :2], job.workpiece.aperture_radius_m)
+    y_e = np.where(np.isnan(delta), OUT_OF_REACH_M, job.nominal_piston_m + delta)
     k_e = job.surface.stiffness_at(local[:, :2], job.tool.pad_radius_m)
     polish = trajectory.mask("polish")
     index = np.clip(np.searchsorted(job.force_s_m, trajectory.s_m, side="right") - 1, 0, None)

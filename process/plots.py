@@ -16,6 +16,24 @@ from force_control import ForceTrace
 __all__ = ["plot_force", "plot_force_comparison", "plot_removal", "plot_trajectory"]
 
 
+MAX_POINTS = 4000
+"""Points per plotted line; longer lines are reduced to their min/max envelope per bucket."""
+
+
+def _envelope(t: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(t, values) thinned to about MAX_POINTS, keeping each bucket's minimum and maximum,
+    so that no peak disappears from the plot."""
+    values = np.asarray(values, dtype=float)
+    if t.size <= MAX_POINTS:
+        return t, values
+    buckets = MAX_POINTS // 2
+    edges = np.linspace(0, t.size, buckets + 1).astype(int)
+    lo = np.minimum.reduceat(values, edges[:-1])
+    hi = np.maximum.reduceat(values, edges[:-1])
+    centre = t[(edges[:-1] + edges[1:] - 1) // 2]
+    return np.repeat(centre, 2), np.column_stack([lo, hi]).ravel()
+
+
 def _stiffness_changes(trace: ForceTrace) -> np.ndarray:
     k = trace.k_e_true_N_per_m
     return trace.t_s[1:][np.abs(np.diff(k)) > 1e-9 * np.max(np.abs(k))]
@@ -25,16 +43,17 @@ def plot_force(trace: ForceTrace, path: str | Path, *, title: str, band_N: float
     """Desired and contact force, the +-band, k_e changes, and k_e_hat on a second axis."""
     fig, ax = plt.subplots(figsize=(10, 5), dpi=110)
     t = trace.t_s
+    td, fd = _envelope(t, trace.f_desired_N)
     ax.fill_between(
-        t,
-        trace.f_desired_N - band_N,
-        trace.f_desired_N + band_N,
+        td,
+        fd - band_N,
+        fd + band_N,
         color="tab:green",
         alpha=0.15,
         label=f"desired ± {band_N:g} N",
     )
-    ax.plot(t, trace.f_desired_N, color="tab:red", lw=1.2, label="desired force")
-    ax.plot(t, trace.f_contact_N, color="tab:blue", lw=1.0, label="contact force")
+    ax.plot(td, fd, color="tab:red", lw=1.2, label="desired force")
+    ax.plot(*_envelope(t, trace.f_contact_N), color="tab:blue", lw=1.0, label="contact force")
     for i, t_change in enumerate(_stiffness_changes(trace)[:20]):
         ax.axvline(t_change, color="grey", ls="--", lw=0.8, label="k_e changes" if i == 0 else None)
     ax.set_xlabel("time [s]")
@@ -42,8 +61,12 @@ def plot_force(trace: ForceTrace, path: str | Path, *, title: str, band_N: float
     ax.set_title(title)
     ax.grid(alpha=0.3)
     right = ax.twinx()
-    right.plot(t, trace.k_e_true_N_per_m, color="black", lw=0.8, alpha=0.6, label="k_e true")
-    right.plot(t, trace.k_e_hat_N_per_m, color="tab:orange", lw=1.0, label="k_e estimate")
+    right.plot(
+        *_envelope(t, trace.k_e_true_N_per_m), color="black", lw=0.8, alpha=0.6, label="k_e true"
+    )
+    right.plot(
+        *_envelope(t, trace.k_e_hat_N_per_m), color="tab:orange", lw=1.0, label="k_e estimate"
+    )
     right.set_ylabel("stiffness [N/m]")
     lines = ax.get_legend_handles_labels()
     more = right.get_legend_handles_labels()
@@ -96,18 +119,25 @@ def plot_trajectory(
 ) -> None:
     """Feed, leg and wrist positions and speeds against their limits."""
     fig, axes = plt.subplots(5, 1, figsize=(10, 12), dpi=100, sharex=True)
-    axes[0].plot(t_s, 1e3 * feed_m_s, color="tab:blue", lw=1.0)
+    axes[0].plot(*_envelope(t_s, 1e3 * feed_m_s), color="tab:blue", lw=1.0)
     axes[0].set_ylabel("feed [mm/s]")
     axes[0].set_title(title)
     colours = ["tab:blue", "tab:orange", "tab:green"]
     for j in range(3):
-        axes[1].plot(t_s, 1e3 * actuators[:, j], color=colours[j], lw=1.0, label=f"leg {j + 1}")
-        axes[2].plot(t_s, 1e3 * actuator_velocity[:, j], color=colours[j], lw=1.0)
+        axes[1].plot(
+            *_envelope(t_s, 1e3 * actuators[:, j]), color=colours[j], lw=1.0, label=f"leg {j + 1}"
+        )
+        axes[2].plot(*_envelope(t_s, 1e3 * actuator_velocity[:, j]), color=colours[j], lw=1.0)
     for j in range(2):
         axes[3].plot(
-            t_s, np.degrees(actuators[:, 3 + j]), color=colours[j], lw=1.0, label=f"wrist_{j + 1}"
+            *_envelope(t_s, np.degrees(actuators[:, 3 + j])),
+            color=colours[j],
+            lw=1.0,
+            label=f"wrist_{j + 1}",
         )
-        axes[4].plot(t_s, np.degrees(actuator_velocity[:, 3 + j]), color=colours[j], lw=1.0)
+        axes[4].plot(
+            *_envelope(t_s, np.degrees(actuator_velocity[:, 3 + j])), color=colours[j], lw=1.0
+        )
     for ax, low, high, scale in (
         (axes[1], lower[0], upper[0], 1e3),
         (axes[2], -velocity_limit[0], velocity_limit[0], 1e3),

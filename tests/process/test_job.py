@@ -93,3 +93,33 @@ def test_stiffness_under_the_pad_is_area_weighted() -> None:
     assert k[1] == pytest.approx(0.5 * (3000.0 + 20000.0), rel=0.05)  # half the pad on each
     centre_only = surface.stiffness_at(uv, pad_radius_m=0.0)
     np.testing.assert_allclose(centre_only, [3000.0, 20000.0, 20000.0])
+
+
+def test_form_error_is_a_radial_polynomial() -> None:
+    surface = SurfaceModel(form_error_m=(3e-4, -1e-4))
+    uv = np.array([[0.0, 0.0], [0.1, 0.0], [0.0, 0.2]])
+    np.testing.assert_allclose(
+        surface.form_error_at(uv, 0.2), [0.0, 3e-4 * 0.25 - 1e-4 * 0.0625, 3e-4 - 1e-4]
+    )
+
+
+def test_form_error_moves_the_surface_the_force_loop_meets(tmp_path: Path) -> None:
+    from planner import ToolPath, build_circle_line_circle, plan_polishing
+    from process.job_run import compute_force_signals
+    from robot_description import HybridRobot
+
+    text = DEFAULT_JOB_PATH.read_text().replace(
+        "height_offset_m = 0.0", "height_offset_m = 0.0\nform_error_m = [0.0003]"
+    )
+    (tmp_path / "job.toml").write_text(text)
+    job, nominal = load_job(tmp_path / "job.toml"), load_job()
+    path = ToolPath(build_circle_line_circle(job.path), job.workpiece)
+    trajectory = plan_polishing(HybridRobot(), path, job.planner).trajectory
+    with_error = compute_force_signals(job, path, trajectory)["y_e"]
+    without = compute_force_signals(nominal, path, trajectory)["y_e"]
+    polish = trajectory.mask("polish")
+    radius = np.hypot(*trajectory.tip_position_m[polish, :2].T)
+    # Proud by c (r / R)^2: met that much earlier along the axis.
+    np.testing.assert_allclose(
+        without[polish] - with_error[polish], 3e-4 * (radius / 0.2) ** 2, atol=1e-9
+    )

@@ -1,0 +1,48 @@
+"""The whole job end to end (issue 5's benchmark): the default job and a 10-pass job.
+
+Prints wall time per stage (planning, force simulation, removal, export, outputs) for each,
+and the ratio of costs to path lengths.
+Run: `.venv/bin/python benchmarks/bench_job.py [passes ...]` (default 1 10).
+"""
+
+from __future__ import annotations
+
+import sys
+import tempfile
+import time
+import tomllib
+
+from process.job import DEFAULT_JOB_PATH, parse_job
+from process.job_run import run_job
+
+
+def main(passes: list[int]) -> None:
+    with DEFAULT_JOB_PATH.open("rb") as stream:
+        data = tomllib.load(stream)
+    print("end-to-end job benchmark (examples/aluminium_plate.toml)")
+    rows = []
+    for n in passes:
+        data["path"]["passes"] = n
+        # One polishing stretch has no rest point to split the program at.
+        data.setdefault("export", {})["lines_per_program"] = 50000 * n
+        job = parse_job(data, str(DEFAULT_JOB_PATH), DEFAULT_JOB_PATH.parent)
+        with tempfile.TemporaryDirectory() as out:
+            start = time.perf_counter()
+            result = run_job(job, out)
+            seconds = time.perf_counter() - start
+        length = result.report["path_length_m"]
+        rows.append((n, length, seconds))
+        stages = ", ".join(
+            f"{k} {v:.2f} s" for k, v in result.report["runtime_s"].items() if k != "total"
+        )
+        print(f"  {n:3d} pass(es): {length:7.2f} m in {seconds:6.2f} s ({stages})")
+    for n, length, seconds in rows[1:]:
+        print(
+            f"  cost ratio {n} / {rows[0][0]}: {seconds / rows[0][2]:.1f}x for "
+            f"{length / rows[0][1]:.1f}x the length"
+        )
+    print("  target: the default job in <= 3 s (preview included), cost linear in path length")
+
+
+if __name__ == "__main__":
+    main([int(x) for x in sys.argv[1:]] or [1, 10])

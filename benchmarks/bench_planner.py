@@ -1,0 +1,50 @@
+"""Planning speed (issue 3's benchmark): the paper's path with 1, 10 and 100 passes.
+
+Times the whole planning (surface, path, IK, toppra, ruckig, sampling at 1 kHz, verification)
+and prints seconds per metre of path and metres planned per second of compute, side by side,
+so that the growth with path length can be read off.
+Run: `.venv/bin/python benchmarks/bench_planner.py [passes ...]` (default 1 10 100).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+from planner import (
+    CircleLineCircleParams,
+    FlatPlate,
+    ToolPath,
+    build_circle_line_circle,
+    plan_polishing,
+)
+from robot_description import HybridRobot
+
+
+def main(passes: list[int]) -> None:
+    robot = HybridRobot()
+    print("planning benchmark: circle 150 mm - line - circle 100 mm on the plate, 20 mm/s, 1 kHz")
+    rows = []
+    for n in passes:
+        start = time.perf_counter()
+        path = ToolPath(build_circle_line_circle(CircleLineCircleParams(passes=n)), FlatPlate())
+        result = plan_polishing(robot, path)
+        seconds = time.perf_counter() - start
+        rows.append((n, path.length, seconds, result.trajectory.t_s.size))
+        stages = ", ".join(f"{k} {v:.2f} s" for k, v in result.report["runtime_s"].items())
+        print(
+            f"  {n:4d} passes: {path.length:8.2f} m, {result.trajectory.t_s.size:9d} samples, "
+            f"{seconds:7.2f} s = {seconds / path.length:.3f} s/m, "
+            f"{path.length / seconds:6.2f} m/s ({stages})"
+        )
+    base = rows[0]
+    for n, length, seconds, _ in rows[1:]:
+        print(
+            f"  cost ratio {n} / {base[0]} passes: {seconds / base[2]:.1f}x for "
+            f"{length / base[1]:.1f}x the length"
+        )
+    print("  target: cost linear in path length, >= 20 m of path planned per second")
+
+
+if __name__ == "__main__":
+    main([int(x) for x in sys.argv[1:]] or [1, 10, 100])
