@@ -4,7 +4,7 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 OUT ?= out/aluminium_plate
 
-.PHONY: setup run test lint bench urdf clean
+.PHONY: setup system run test lint bench urdf clean
 
 setup: $(VENV)/.installed
 
@@ -17,7 +17,14 @@ $(VENV)/.installed: pyproject.toml
 run: setup
 	$(BIN)/polishplan run --out $(OUT)
 
-test: setup
+# Debian's Chromium renders the preview in the browser tests (software WebGL).
+system:
+	@command -v chromium >/dev/null 2>&1 || { \
+	  apt-get update && \
+	  DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
+	    chromium fonts-dejavu-core; }
+
+test: setup system
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 	$(BIN)/python -m pytest

@@ -36,6 +36,7 @@ def _build_parser() -> argparse.ArgumentParser:
     check.add_argument("--robot", help="robot geometry file (default: the built-in robot)")
     view = sub.add_parser("view", help="serve a finished run's preview")
     view.add_argument("directory", help="output folder of a run")
+    view.add_argument("--port", type=int, default=7100, help="first port to try (default 7100)")
     return parser
 
 
@@ -85,13 +86,6 @@ def _command_run(args: argparse.Namespace) -> int:
     from process.job import load_job
     from process.job_run import run_job
 
-    if args.preview:
-        print(
-            "polishplan run: error: --preview is not available yet (the meshcat preview, "
-            "issue 6); run without it",
-            file=sys.stderr,
-        )
-        return EXIT_BAD_INPUT
     job = load_job(args.job)
     print(f"polishplan run: {job.name} ({job.source})", flush=True)
     stage = {"n": 0}
@@ -99,7 +93,7 @@ def _command_run(args: argparse.Namespace) -> int:
 
     def progress(message: str) -> None:
         stage["n"] += 1
-        print(f"  [{stage['n']}/6] {message} ...", flush=True)
+        print(f"  [{stage['n']}/7] {message} ...", flush=True)
 
     from planner import LimitViolationError
 
@@ -161,13 +155,71 @@ def _command_run(args: argparse.Namespace) -> int:
         (
             "outputs",
             f"{args.out}/{{trajectory.csv, program.pmc, force.csv, removal.csv, report.json, "
-            "force.png, trajectory.png, removal.png}",
+            "force.png, trajectory.png, removal.png, preview.html}",
         ),
     ]
     _print_table(rows)
+    print(f"  preview: {Path(args.out).resolve() / 'preview.html'} (standalone, opens offline)")
+    code = EXIT_OK
     if not result.passed:
         print("polishplan run: a check failed (see report.json, checks)", file=sys.stderr)
-        return EXIT_CHECK_FAILED
+        code = EXIT_CHECK_FAILED
+    if args.preview:
+        from process.visualization import serve_preview
+
+        visualizer = serve_preview(result.scene)
+        print(f"  live preview: {visualizer.url()} (Ctrl-C to stop)", flush=True)
+        try:
+            while True:
+                time.sleep(1.0)
+        except KeyboardInterrupt:
+            print("  preview stopped")
+        finally:
+            _stop_meshcat(visualizer)
+    return code
+
+
+def _stop_meshcat(visualizer: object) -> None:
+    process = getattr(getattr(visualizer, "window", None), "server_proc", None)
+    if process is not None:
+        process.kill()
+        process.wait(timeout=10)
+
+
+def _command_view(args: argparse.Namespace) -> int:
+    import functools
+    import http.server
+
+    folder = Path(args.directory)
+    page = folder / "preview.html"
+    if not page.is_file():
+        print(
+            f"polishplan view: error: {folder} holds no finished run (no preview.html); "
+            "run `polishplan run --out DIR` first",
+            file=sys.stderr,
+        )
+        return EXIT_BAD_INPUT
+    handler = functools.partial(http.server.SimpleHTTPRequestHandler, directory=str(folder))
+    server = None
+    for port in range(args.port, args.port + 50):  # a busy port moves to the next free one
+        try:
+            server = http.server.ThreadingHTTPServer(("127.0.0.1", port), handler)
+            break
+        except OSError:
+            continue
+    if server is None:
+        print(
+            f"polishplan view: error: no free port in {args.port}-{args.port + 49}", file=sys.stderr
+        )
+        return EXIT_BAD_INPUT
+    url = f"http://127.0.0.1:{server.server_address[1]}/preview.html"
+    print(f"polishplan view: {url} (Ctrl-C to stop)", flush=True)
+    try:
+        server.serve_forever()
+    except KeyboardInterrupt:
+        print("polishplan view: stopped")
+    finally:
+        server.server_close()
     return EXIT_OK
 
 
@@ -216,11 +268,6 @@ def _command_check_program(args: argparse.Namespace) -> int:
     return EXIT_BAD_INPUT if syntax else EXIT_CHECK_FAILED
 
 
-def _not_yet(name: str, issue: int) -> int:
-    print(f"polishplan {name}: not implemented yet (issue {issue})", file=sys.stderr)
-    return EXIT_CHECK_FAILED
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the `polishplan` console script; returns the exit code."""
     args = _build_parser().parse_args(argv)
@@ -231,7 +278,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _command_run(args)
         if args.command == "check-program":
             return _command_check_program(args)
-        return _not_yet("view", 6)
+        return _command_view(args)
     except ValueError as exc:  # every bad-input error of the packages subclasses ValueError
         print(f"polishplan {args.command}: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -36,6 +36,7 @@ from process.removal import PlanetaryHead, RemovalMap, compute_removal_map
 from process.staged_output import StagedOutput
 from process.tables import write_csv_columns
 from process.trajectory_csv import write_trajectory_csv
+from process.visualization import PreviewScene, build_preview_scene, write_preview_html
 from robot_description import HybridRobot
 
 __all__ = ["GRAVITY_M_S2", "JobResult", "compute_force_signals", "run_job"]
@@ -54,6 +55,7 @@ class JobResult:
     plan: PlanResult
     trace: ForceTrace
     report: dict[str, Any]
+    scene: PreviewScene
 
     @property
     def passed(self) -> bool:
@@ -181,12 +183,22 @@ def run_job(job: Job, out_dir: str | Path, progress: Progress | None = None) -> 
     )
     timings["export"] = time.perf_counter() - clock
 
+    say("building the preview")
+    clock = time.perf_counter()
+    scene = build_preview_scene(
+        robot, trajectory, trace.f_contact_N, trace.f_desired_N, job.workpiece
+    )
+    timings["preview"] = preview_build_s = time.perf_counter() - clock
+
     say("writing outputs")
     clock = time.perf_counter()
     g = robot.geometry
     with StagedOutput(out_dir) as out:
         write_trajectory_csv(out.path("trajectory.csv"), trajectory)
         out.write_text("program.pmc", export.text)
+        clock_preview = time.perf_counter()
+        write_preview_html(scene, out.path("preview.html"), title=f"polishplan: {job.name}")
+        timings["preview"] += time.perf_counter() - clock_preview
         _write_removal_csv(out.path("removal.csv"), removal, job.workpiece.aperture_radius_m)
         plot_removal(
             removal.u_m,
@@ -210,11 +222,11 @@ def run_job(job: Job, out_dir: str | Path, progress: Progress | None = None) -> 
             out.path("trajectory.png"),
             title=f"{job.name}: feed and actuators",
         )
-        timings["outputs"] = time.perf_counter() - clock
+        timings["outputs"] = time.perf_counter() - clock - (timings["preview"] - preview_build_s)
         timings["total"] = time.perf_counter() - start
         report["runtime_s"] = timings
         out.write_json("report.json", report)
-    return JobResult(plan, trace, report)
+    return JobResult(plan, trace, report, scene)
 
 
 def _local_uv(job: Job, points_m: np.ndarray) -> np.ndarray:

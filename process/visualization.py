@@ -1,0 +1,368 @@
+"""The meshcat preview: robot, legs, workpiece, force-coloured path, animation (meshcat here only).
+
+`build_preview_scene` records the scene (objects, their names, the animation) in a
+`PreviewScene`, which is checked without a browser; `write_preview_html` turns it into one
+standalone page (the meshcat viewer's JavaScript and every command inlined: offline, no
+server); `serve_preview` shows it in a live meshcat viewer.
+
+Colours: the path is coloured by the simulated contact force with a diverging map centred on
+the desired force, blue (too low) - green (on target) - red (too high), saturating at +-2 N;
+a colour bar lies beside the workpiece. The page's URL may end in `#t=SECONDS` to open paused
+at that time of the animation (used by the browser test).
+"""
+
+from __future__ import annotations
+
+import base64
+import io
+import math
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import meshcat
+import meshcat.animation
+import meshcat.geometry as mg
+import meshcat.transformations as mt
+import numpy as np
+import pinocchio as pin
+import umsgpack
+from numpy.typing import NDArray
+
+from planner import Trajectory, Workpiece
+from robot_description import HybridRobot
+from robot_description.urdf import DEFAULT_URDF_PATH, build_urdf
+
+__all__ = [
+    "FORCE_SPAN_N",
+    "PreviewScene",
+    "build_preview_scene",
+    "compute_force_colours",
+    "serve_preview",
+    "write_preview_html",
+]
+
+FloatArray = NDArray[np.float64]
+FORCE_SPAN_N = 2.0
+"""Force error at which the path's colour saturates [N]."""
+MAX_PATH_VERTICES = 200_000
+"""Longer polishing segments are decimated to this many path vertices."""
+ANIMATION_FPS = 6
+MAX_FRAMES = 2000
+ARROW_SPACING_M = 0.05
+ARROW_SCALE_M_PER_N = 0.003
+
+_COLOURS = {"grey": 0x9999A6, "blue": 0x3359B3, "orange": 0xE6801A}
+
+
+def compute_force_colours(force_N: FloatArray, desired_N: FloatArray) -> FloatArray:
+    """RGB in [0, 1] per sample: blue below, green at, red above the desired force."""
+    x = np.clip((np.asarray(force_N) - np.asarray(desired_N)) / FORCE_SPAN_N, -1.0, 1.0)
+    low, high = np.clip(-x, 0.0, 1.0), np.clip(x, 0.0, 1.0)
+    red = high
+    green = 0.8 * (1.0 - np.abs(x))
+    blue = low
+    return np.column_stack([red, green, blue])
+
+
+@dataclass
+class PreviewScene:
+    """What the preview shows: named objects, initial transforms, the animation."""
+
+    objects: dict[str, tuple[Any, Any]] = field(default_factory=dict)
+    transforms: dict[str, FloatArray] = field(default_factory=dict)
+    properties: list[tuple[str, str, Any]] = field(default_factory=list)
+    animation: meshcat.animation.Animation | None = None
+    duration_s: float = 0.0
+    path_positions: FloatArray = field(default_factory=lambda: np.zeros((0, 3)))
+    path_colours: FloatArray = field(default_factory=lambda: np.zeros((0, 3)))
+    camera_target: FloatArray = field(default_factory=lambda: np.zeros(3))
+
+    def commands(self) -> list[dict[str, Any]]:
+        """The meshcat commands that draw this scene, in order (lowered to plain data)."""
+        out = []
+        for path, (geometry, material) in self.objects.items():
+            out.append(meshcat.commands.SetObject(geometry, material, _path(path)).lower())
+        for path, matrix in self.transforms.items():
+            out.append(meshcat.commands.SetTransform(matrix, _path(path)).lower())
+        for path, key, value in self.properties:
+            out.append(meshcat.commands.SetProperty(key, value, _path(path)).lower())
+        if self.animation is not None:
+            out.append(
+                meshcat.commands.SetAnimation(self.animation, play=True, repetitions=1).lower()
+            )
+        return out
+
+
+def _path(name: str) -> meshcat.path.Path:
+    """Scene names live under /meshcat; a name starting with "/" is the viewer's own."""
+    if name.startswith("/"):
+        return meshcat.path.Path(tuple(name.strip("/").split("/")))
+    return meshcat.path.Path(("meshcat", *name.split("/")))
+
+
+def _visuals(robot: HybridRobot) -> list[tuple[str, Any, FloatArray, int]]:
+    """(link, geometry, link->visual transform, colour) from the URDF's visuals."""
+    text = (
+        DEFAULT_URDF_PATH.read_text()
+        if robot.geometry.source.endswith("hybrid5.toml")
+        else build_urdf(robot.geometry)
+    )
+    root = ET.fromstring(text)
+    out = []
+    for link in root.iter("link"):
+        for k, visual in enumerate(link.iter("visual")):
+            origin = visual.find("origin")
+            xyz = [float(v) for v in origin.get("xyz", "0 0 0").split()]
+            rpy = [float(v) for v in origin.get("rpy", "0 0 0").split()]
+            offset = mt.euler_matrix(*rpy, "sxyz")
+            offset[:3, 3] = xyz
+            shape = visual.find("geometry")[0]
+            if shape.tag == "cylinder":
+                r, length = float(shape.get("radius")), float(shape.get("length"))
+                geometry = mg.Cylinder(length, r)
+                # meshcat's cylinder runs along y, the URDF's along z.
+                offset = offset @ mt.rotation_matrix(math.pi / 2, [1, 0, 0])
+            elif shape.tag == "sphere":
+                geometry = mg.Sphere(float(shape.get("radius")))
+            elif shape.tag == "box":
+                geometry = mg.Box([float(v) for v in shape.get("size").split()])
+            else:
+                continue
+            material = visual.find("material")
+            colour = _COLOURS.get(
+                material.get("name") if material is not None else "grey", 0x999999
+            )
+            out.append((f"{link.get('name')}/visual_{k}", geometry, offset, colour))
+    return out
+
+
+def _leg_transform(base: FloatArray, platform: FloatArray) -> FloatArray:
+    """A unit cylinder (along y) stretched from base to platform."""
+    axis = platform - base
+    length = float(np.linalg.norm(axis))
+    y = axis / length
+    helper = np.array([1.0, 0.0, 0.0]) if abs(y[0]) < 0.9 else np.array([0.0, 0.0, 1.0])
+    x = np.cross(y, helper)
+    x /= np.linalg.norm(x)
+    z = np.cross(x, y)
+    m = np.eye(4)
+    m[:3, 0], m[:3, 1], m[:3, 2] = x, y * length, z
+    m[:3, 3] = 0.5 * (base + platform)
+    return m
+
+
+def _colour_bar_png(desired_N: float) -> bytes:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(4.0, 1.0), dpi=100)
+    forces = np.linspace(desired_N - FORCE_SPAN_N, desired_N + FORCE_SPAN_N, 256)
+    colours = compute_force_colours(forces, np.full(256, desired_N))
+    ax.imshow(colours[None, :, :], aspect="auto", extent=(forces[0], forces[-1], 0, 1))
+    ax.set_yticks([])
+    ax.set_xlabel("contact force [N]")
+    fig.tight_layout()
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png")
+    plt.close(fig)
+    return buffer.getvalue()
+
+
+def build_preview_scene(
+    robot: HybridRobot,
+    trajectory: Trajectory,
+    contact_force_N: FloatArray,
+    desired_force_N: FloatArray,
+    workpiece: Workpiece,
+    *,
+    nominal_desired_N: float | None = None,
+) -> PreviewScene:
+    """The scene of one run (see the module docstring)."""
+    scene = PreviewScene()
+    # Workpiece.
+    mesh = workpiece.build_mesh()
+    scene.objects["workpiece"] = (
+        mg.TriangularMeshGeometry(mesh.vertices, mesh.faces),
+        mg.MeshLambertMaterial(color=0xB8C4CC, opacity=0.9),
+    )
+    # Path, coloured by force: one vertex per polishing sample (decimated if very long).
+    polish = np.flatnonzero(trajectory.mask("polish"))
+    step = max(1, math.ceil(polish.size / MAX_PATH_VERTICES))
+    index = polish[::step]
+    positions = trajectory.tip_position_m[index] + 1e-4 * -trajectory.tool_axis[index]
+    colours = compute_force_colours(contact_force_N[index], desired_force_N[index])
+    scene.path_positions, scene.path_colours = positions, colours
+    scene.objects["path"] = (
+        mg.Line(
+            mg.PointsGeometry(positions.T.astype(np.float32), colours.T.astype(np.float32)),
+            mg.LineBasicMaterial(vertexColors=True, linewidth=2.0),
+        ),
+        None,
+    )
+    # Force arrows along the tool axis, every ARROW_SPACING_M of path.
+    s = trajectory.s_m[polish]
+    marks = polish[np.searchsorted(s, np.arange(0.0, s[-1], ARROW_SPACING_M))]
+    tails = (
+        trajectory.tip_position_m[marks]
+        - trajectory.tool_axis[marks] * (ARROW_SCALE_M_PER_N * contact_force_N[marks])[:, None]
+    )
+    segments = np.empty((2 * marks.size, 3))
+    segments[0::2], segments[1::2] = tails, trajectory.tip_position_m[marks]
+    arrow_colours = np.repeat(
+        compute_force_colours(contact_force_N[marks], desired_force_N[marks]), 2, axis=0
+    )
+    scene.objects["force_arrows"] = (
+        mg.LineSegments(
+            mg.PointsGeometry(segments.T.astype(np.float32), arrow_colours.T.astype(np.float32)),
+            mg.LineBasicMaterial(vertexColors=True, linewidth=3.0),
+        ),
+        None,
+    )
+    # Colour bar beside the workpiece.
+    desired = float(nominal_desired_N if nominal_desired_N is not None else np.max(desired_force_N))
+    radius = workpiece.aperture_radius_m
+    scene.objects["legend"] = (
+        mg.Box([0.2, 0.05, 0.001]),
+        mg.MeshBasicMaterial(map=mg.ImageTexture(image=mg.PngImage(_colour_bar_png(desired)))),
+    )
+    legend = np.eye(4)
+    legend[:3, 3] = workpiece.placement.matrix[:3, 3] + [0.0, -radius - 0.06, 0.002]
+    scene.transforms["legend"] = legend
+    # Robot links, legs, tool tip marker.
+    visuals = _visuals(robot)
+    for name, geometry, _, colour in visuals:
+        scene.objects[f"robot/{name}"] = (geometry, mg.MeshLambertMaterial(color=colour))
+    for k in range(3):
+        scene.objects[f"robot/leg{k + 1}"] = (
+            mg.Cylinder(1.0, 0.018),
+            mg.MeshLambertMaterial(color=_COLOURS["blue"]),
+        )
+    scene.objects["tool_tip"] = (mg.Sphere(0.006), mg.MeshLambertMaterial(color=0xFF00FF))
+
+    frames = min(MAX_FRAMES, max(2, int(trajectory.duration_s * ANIMATION_FPS) + 1))
+    times = np.linspace(0.0, trajectory.duration_s, frames)
+    samples = np.clip(
+        np.round(times / (trajectory.t_s[1] - trajectory.t_s[0])).astype(int),
+        0,
+        trajectory.t_s.size - 1,
+    )
+    fps = (frames - 1) / max(trajectory.duration_s, 1e-9)
+    animation = meshcat.animation.Animation(default_framerate=fps)
+    model, data = robot.model, robot.data
+    link_ids = {name.split("/")[0]: model.getFrameId(name.split("/")[0]) for name, *_ in visuals}
+    anchors = robot.compute_anchor_positions(trajectory.q[samples])
+    viewer = _Recorder()
+    for f, i in enumerate(samples):
+        pin.framesForwardKinematics(model, data, trajectory.q[i])
+        with animation.at_frame(viewer, f) as frame:
+            for name, _, offset, _ in visuals:
+                link = name.split("/")[0]
+                placement = data.oMf[link_ids[link]]
+                world = np.eye(4)
+                world[:3, :3], world[:3, 3] = placement.rotation, placement.translation
+                transform = world @ offset
+                frame[f"robot/{name}"].set_transform(transform)
+                if f == 0:
+                    scene.transforms[f"robot/{name}"] = transform
+            for k in range(3):
+                m = _leg_transform(anchors[0][f, k], anchors[1][f, k])
+                length = float(np.linalg.norm(m[:3, 1]))
+                unit = m.copy()
+                unit[:3, 1] /= length
+                frame[f"robot/leg{k + 1}"].set_transform(unit)
+                frame[f"robot/leg{k + 1}"].set_property("scale", "vector3", [1.0, length, 1.0])
+                if f == 0:
+                    scene.transforms[f"robot/leg{k + 1}"] = unit
+                    scene.properties.append((f"robot/leg{k + 1}", "scale", [1.0, length, 1.0]))
+            tip = np.eye(4)
+            tip[:3, 3] = trajectory.tip_position_m[i]
+            frame["tool_tip"].set_transform(tip)
+            if f == 0:
+                scene.transforms["tool_tip"] = tip
+    scene.animation = animation
+    scene.duration_s = trajectory.duration_s
+    scene.camera_target = workpiece.placement.matrix[:3, 3].copy()
+    # A plain light background (the robot's blue stands out), the camera framing the robot
+    # and the workpiece (the viewer's camera node is y-up: (x, z, -y) of the world).
+    scene.properties.append(("/Background", "top_color", [1.0, 1.0, 1.0]))
+    scene.properties.append(("/Background", "bottom_color", [0.85, 0.88, 0.92]))
+    target = scene.camera_target
+    camera = [float(target[0] + 1.9), float(target[2] + 1.3), float(-(target[1] - 1.9))]
+    scene.properties.append(("/Cameras/default/rotated/<object>", "position", camera))
+    return scene
+
+
+class _Recorder:
+    """Stands in for a Visualizer while recording animation frames (they only need a path)."""
+
+    path = meshcat.path.Path(("meshcat",))
+
+    def __getitem__(self, name: str) -> _Recorder:
+        return self
+
+
+_PAGE = """<!DOCTYPE html>
+<html>
+<head><meta charset="utf-8"><title>{title}</title>
+<style>
+body {{ margin: 0; }}
+#meshcat-pane {{ width: 100vw; height: 100vh; overflow: hidden; }}
+</style>
+</head>
+<body>
+<div id="meshcat-pane"></div>
+<script>{viewer_js}</script>
+<script>
+var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
+var commands = {commands};
+function decode(b64) {{
+  var raw = atob(b64), bytes = new Uint8Array(raw.length);
+  for (var i = 0; i < raw.length; i++) {{ bytes[i] = raw.charCodeAt(i); }}
+  return bytes;
+}}
+commands.forEach(function (c) {{ viewer.handle_command_bytearray(decode(c)); }});
+var match = window.location.hash.match(/t=([0-9.]+)/);
+if (match) {{
+  var t = parseFloat(match[1]);
+  viewer.animator.pause();
+  viewer.animator.seek(t);
+  viewer.set_dirty();
+}}
+</script>
+</body>
+</html>
+"""
+
+
+def write_preview_html(scene: PreviewScene, path: str | Path, *, title: str = "polishplan") -> None:
+    """One standalone page: the viewer's JavaScript and all commands inlined (offline)."""
+    viewer_js = (Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js").read_text()
+    encoded = [base64.b64encode(umsgpack.packb(c)).decode("ascii") for c in scene.commands()]
+    page = _PAGE.format(
+        title=title,
+        viewer_js=viewer_js,
+        commands="[" + ",".join(f'"{c}"' for c in encoded) + "]",
+    )
+    Path(path).write_text(page, encoding="utf-8")
+
+
+def serve_preview(scene: PreviewScene) -> meshcat.Visualizer:
+    """Show the scene in a live meshcat viewer (a local server on a free port); returns it.
+
+    The caller closes it (`visualizer.window.server_proc.kill()` or Ctrl-C in the CLI).
+    """
+    visualizer = meshcat.Visualizer()
+    for command in scene.commands():
+        visualizer.window.zmq_socket.send_multipart(
+            [
+                command["type"].encode("utf-8"),
+                command.get("path", "").encode("utf-8"),
+                umsgpack.packb(command),
+            ]
+        )
+        visualizer.window.zmq_socket.recv()
+    return visualizer

@@ -1,0 +1,61 @@
+"""Headless Chromium screenshots for the preview tests (Debian's chromium, software WebGL)."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+FLAGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--enable-unsafe-swiftshader",
+    "--use-angle=swiftshader",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+    "--disable-quic",
+    "--window-size=1280,900",
+]
+
+
+def chromium() -> str:
+    """The browser, or a failed test: CI installs it (`.ci/run`, `make test`)."""
+    path = shutil.which("chromium") or shutil.which("chromium-browser")
+    if path is None:
+        pytest.fail(
+            "chromium is not installed (apt-get install chromium): the preview is unchecked"
+        )
+    return path
+
+
+def screenshot(url: str, budget_ms: int = 4000) -> np.ndarray:
+    """The page after `budget_ms` of virtual time, as an H x W x 3 uint8 array."""
+    with tempfile.TemporaryDirectory() as profile:
+        out = Path(profile) / "shot.png"
+        subprocess.run(
+            [
+                chromium(),
+                *FLAGS,
+                f"--user-data-dir={profile}/user",
+                f"--virtual-time-budget={budget_ms}",
+                f"--screenshot={out}",
+                url,
+            ],
+            check=True,
+            capture_output=True,
+            timeout=120,
+        )
+        return np.asarray(Image.open(out).convert("RGB"))
+
+
+def count_colour(image: np.ndarray, rgb: tuple[int, int, int], tolerance: int = 40) -> int:
+    """Pixels within `tolerance` of `rgb` in every channel."""
+    return int(np.count_nonzero(np.all(np.abs(image.astype(int) - rgb) <= tolerance, axis=2)))
