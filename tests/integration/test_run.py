@@ -17,6 +17,7 @@ ROOT = Path(__file__).parents[2]
 FILES = [
     "force.csv",
     "force.png",
+    "preview.html",
     "program.pmc",
     "removal.csv",
     "removal.png",

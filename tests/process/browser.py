@@ -59,3 +59,14 @@ def screenshot(url: str, budget_ms: int = 4000) -> np.ndarray:
 def count_colour(image: np.ndarray, rgb: tuple[int, int, int], tolerance: int = 40) -> int:
     """Pixels within `tolerance` of `rgb` in every channel."""
     return int(np.count_nonzero(np.all(np.abs(image.astype(int) - rgb) <= tolerance, axis=2)))
+
+
+def screenshot_when_loaded(url: str, loaded, attempts: int = 5) -> np.ndarray:
+    """A screenshot taken once `loaded(image)` holds (a live page's scene arrives over a
+    websocket, which virtual time does not wait for); the last one if it never does."""
+    image = screenshot(url)
+    for _ in range(attempts - 1):
+        if loaded(image):
+            break
+        image = screenshot(url)
+    return image

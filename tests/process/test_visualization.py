@@ -97,7 +97,9 @@ def test_live_viewer_serves_the_scene_over_loopback(run) -> None:
         assert url.startswith("http://127.0.0.1:")
         with urllib.request.urlopen(url, timeout=10) as response:
             assert response.status == 200
-        image = browser.screenshot(url, budget_ms=6000)
+        # Loaded: our light background has replaced the viewer's default sky blue.
+        image = browser.screenshot_when_loaded(url, lambda im: im[5, 5].min() > 240)
+        assert image[5, 5].min() > 240, "the scene never reached the live viewer"
         assert len(np.unique(image.reshape(-1, 3), axis=0)) > 500
         assert browser.count_colour(image, ORANGE) > 200
     finally:
