@@ -22,6 +22,7 @@ Schema (every table optional except where noted; unknown keys are errors):
     [[surface.stiffness_regions]]  u_min_m, u_max_m, v_min_m, v_max_m, stiffness_N_per_m
     [tool]       pad_radius_m, revolution_rpm, rotation_rpm, eccentricity_m
     [preston]    coefficient_m2_per_N, grid_step_m
+    [preview]    form_error_exaggeration (draw the real surface, its deviation scaled; 0: off)
     [export]     program_number, coordinate_system, counts_per_mm, counts_per_degree,
                  force_variable, segment_time_ms, lines_per_program, approach_time_ms
 """
@@ -248,6 +249,7 @@ class Job:
     tool: ToolParams = field(default_factory=lambda: ToolParams())
     export: ExportSettings = field(default_factory=ExportSettings)
     preston: PrestonParams = field(default_factory=PrestonParams)
+    preview_form_exaggeration: float = 0.0
 
 
 def _table(data: dict[str, Any], key: str, allowed: set[str], prefix: str = "") -> dict[str, Any]:
@@ -489,6 +491,7 @@ def parse_job(data: dict[str, Any], source: str, base: Path) -> Job:
         "tool",
         "preston",
         "export",
+        "preview",
     }
     unknown = sorted(set(data) - allowed)
     if unknown:
@@ -540,6 +543,16 @@ def parse_job(data: dict[str, Any], source: str, base: Path) -> Job:
     preston = _build(
         PrestonParams, _table(data, "preston", _names(PrestonParams)), "preston", "preston"
     )
+    preview = _table(data, "preview", {"form_error_exaggeration"})
+    exaggeration = preview.get("form_error_exaggeration", 0.0)
+    if (
+        isinstance(exaggeration, bool)
+        or not isinstance(exaggeration, int | float)
+        or not (0.0 <= exaggeration <= 1e5)
+    ):
+        raise JobError(
+            f"preview.form_error_exaggeration = {exaggeration!r}: must be in [0, 1e+05] [-]"
+        )
     name = job_table.get("name", Path(source).stem)
     return Job(
         name=str(name),
@@ -557,6 +570,7 @@ def parse_job(data: dict[str, Any], source: str, base: Path) -> Job:
         tool=tool,
         export=export,
         preston=preston,
+        preview_form_exaggeration=float(exaggeration),
     )
 
 

@@ -186,7 +186,13 @@ def run_job(job: Job, out_dir: str | Path, progress: Progress | None = None) -> 
     say("building the preview")
     clock = time.perf_counter()
     scene = build_preview_scene(
-        robot, trajectory, trace.f_contact_N, trace.f_desired_N, job.workpiece
+        robot,
+        trajectory,
+        trace.f_contact_N,
+        trace.f_desired_N,
+        job.workpiece,
+        real_surface_deviation=lambda points, normals: _real_deviation(job, points, normals),
+        exaggeration=job.preview_form_exaggeration,
     )
     timings["preview"] = preview_build_s = time.perf_counter() - clock
 
@@ -227,6 +233,14 @@ def run_job(job: Job, out_dir: str | Path, progress: Progress | None = None) -> 
         report["runtime_s"] = timings
         out.write_json("report.json", report)
     return JobResult(plan, trace, report, scene)
+
+
+def _real_deviation(job: Job, points_m: np.ndarray, normals: np.ndarray) -> np.ndarray:
+    """How far the real surface stands proud of the nominal one at nominal points [m]."""
+    real = job.surface.real_workpiece(job.workpiece)
+    along_inward = real.intersect(points_m, -normals)
+    form = job.surface.form_error_at(_local_uv(job, points_m), job.workpiece.aperture_radius_m)
+    return -along_inward + form
 
 
 def _local_uv(job: Job, points_m: np.ndarray) -> np.ndarray:

@@ -180,9 +180,32 @@ def build_preview_scene(
     workpiece: Workpiece,
     *,
     nominal_desired_N: float | None = None,
+    real_surface_deviation: Any = None,
+    exaggeration: float = 0.0,
 ) -> PreviewScene:
-    """The scene of one run (see the module docstring)."""
+    """The scene of one run (see the module docstring).
+
+    Args:
+        real_surface_deviation: Callable (points N x 3, outward normals N x 3) -> how far the
+            real surface stands proud of the nominal one at those points [m]; drawn, times
+            `exaggeration`, as a second surface when `exaggeration` > 0.
+        exaggeration: Scale of the real surface's deviation in the drawing (0: not drawn).
+    """
     scene = PreviewScene()
+    if exaggeration > 0.0 and real_surface_deviation is not None:
+        # Measured and drawn along the workpiece's own z (its normal at the centre): exact
+        # for a plate, within cos(tilt) on a curved mirror, and only a drawing anyway.
+        real = workpiece.build_mesh()
+        up = workpiece.placement.matrix[:3, 2]
+        top = np.asarray(real.vertex_normals) @ up > 0.5
+        vertices = np.asarray(real.vertices).copy()
+        ups = np.tile(up, (int(np.count_nonzero(top)), 1))
+        deviation = real_surface_deviation(vertices[top], ups)
+        vertices[top] += (exaggeration * np.nan_to_num(deviation))[:, None] * ups
+        scene.objects["real_surface"] = (
+            mg.TriangularMeshGeometry(vertices, real.faces),
+            mg.MeshLambertMaterial(color=0xE0A030, opacity=0.5, transparent=True),
+        )
     # Workpiece.
     mesh = workpiece.build_mesh()
     scene.objects["workpiece"] = (

@@ -35,6 +35,7 @@ def run(tmp_path_factory: pytest.TempPathFactory):
 def test_scene_holds_the_named_objects(run) -> None:
     _, result = run
     names = set(result.scene.objects)
+    assert "real_surface" not in names  # drawn only on request
     expected = {"workpiece", "path", "force_arrows", "legend", "tool_tip"}
     expected |= {f"robot/leg{k}" for k in (1, 2, 3)}
     assert expected <= names
@@ -120,3 +121,19 @@ def test_view_without_a_run_is_bad_input(
 ) -> None:
     assert polishplan(["view", str(tmp_path)]) == 2
     assert "holds no finished run" in capsys.readouterr().err
+
+
+def test_real_surface_is_drawn_exaggerated_on_request(tmp_path: Path) -> None:
+    text = (Path(__file__).parents[2] / "examples" / "aluminium_plate.toml").read_text()
+    text = text.replace(
+        "height_offset_m = 0.0", "height_offset_m = 0.0005\nform_error_m = [0.0002]"
+    )
+    job_file = tmp_path / "job.toml"
+    job_file.write_text(text + "\n[preview]\nform_error_exaggeration = 100.0\n")
+    result = run_job(load_job(job_file), tmp_path / "out")
+    geometry, _ = result.scene.objects["real_surface"]
+    nominal, _ = result.scene.objects["workpiece"]
+    top = nominal.vertices[:, 2] > -1e-9  # the plate's top face
+    raised = geometry.vertices[top, 2] - nominal.vertices[top, 2]
+    r = np.hypot(nominal.vertices[top, 0], nominal.vertices[top, 1])
+    np.testing.assert_allclose(raised, 100.0 * (0.0005 + 0.0002 * (r / 0.2) ** 2), atol=1e-9)
