@@ -29,7 +29,13 @@ from force_control.pneumatic_plant import (
 )
 from force_control.position_loop import PositionLoopParams
 from force_control.profile import Profile
-from force_control.scenario import ForceScenario, StepSpec, load_scenario, parse_scenario
+from force_control.scenario import (
+    ForceScenario,
+    StepSpec,
+    load_scenario,
+    parse_controller,
+    parse_scenario,
+)
 from force_control.simulation import ForceTrace, simulate, simulate_signals
 
 __all__ = [
@@ -68,6 +74,7 @@ __all__ = [
     "integrate_open_loop",
     "linearize",
     "load_scenario",
+    "parse_controller",
     "parse_scenario",
     "simulate",
     "simulate_signals",

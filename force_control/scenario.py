@@ -41,7 +41,14 @@ from force_control.position_loop import PositionLoopParams
 from force_control.profile import Profile
 from force_control.simulation import ForceTrace, simulate
 
-__all__ = ["PLANT_MODELS", "ForceScenario", "StepSpec", "load_scenario", "parse_scenario"]
+__all__ = [
+    "PLANT_MODELS",
+    "ForceScenario",
+    "StepSpec",
+    "load_scenario",
+    "parse_controller",
+    "parse_scenario",
+]
 
 PLANT_MODELS = ("stated", "table_i")
 
@@ -140,6 +147,70 @@ def _profile(
     )
 
 
+def parse_controller(
+    table: dict[str, Any],
+    path: str,
+    *,
+    sensor: ForceSensorParams,
+    model: LinearPlant,
+    rate_hz: float | None = None,
+) -> ControllerConfig:
+    """A `[controller]` table (type, limits, impedance, adaptive, position_loop) -> config.
+
+    Args:
+        table: The parsed table.
+        path: Its key path, for messages ("controller", "force.controller").
+        sensor: The force sensor.
+        model: The cylinder model the controller is designed on.
+        rate_hz: The controller's rate if fixed by the caller (then not a key of the table).
+    """
+    keys = {
+        "type",
+        "force_limit_N",
+        "stroke_m",
+        "setpoint_bandwidth_rad_s",
+        "impedance",
+        "adaptive",
+        "position_loop",
+    }
+    if rate_hz is None:
+        keys.add("rate_hz")
+    ctrl = _take(table, path, keys)
+    kind = ctrl.get("type", "adaptive")
+    if kind not in ("adaptive", "impedance"):
+        raise ScenarioError(f"{path}.type = {kind!r}: must be 'adaptive' or 'impedance'")
+    if kind == "impedance" and "adaptive" in ctrl:
+        raise ScenarioError(f"{path}.adaptive: not allowed with {path}.type = 'impedance'")
+    impedance = _build(ImpedanceParams, ctrl.get("impedance", {}), f"{path}.impedance")
+    adaptive = (
+        _build(AdaptiveParams, ctrl.get("adaptive", {}), f"{path}.adaptive")
+        if kind == "adaptive"
+        else None
+    )
+    loop = _build(PositionLoopParams, ctrl.get("position_loop", {}), f"{path}.position_loop")
+    simple = {
+        k: ctrl[k]
+        for k in ("rate_hz", "force_limit_N", "stroke_m", "setpoint_bandwidth_rad_s")
+        if k in ctrl
+    }
+    if rate_hz is not None:
+        simple["rate_hz"] = rate_hz
+    try:
+        return ControllerConfig(
+            impedance=impedance,
+            adaptive=adaptive,
+            position_loop=loop,
+            sensor=sensor,
+            model=model,
+            **simple,
+        )
+    except ScenarioError as exc:
+        message = str(exc)
+        if path != "controller" and message.startswith("controller."):
+            message = f"{path}.{message[len('controller.') :]}"
+        raise ScenarioError(message) from exc
+
+
 def parse_scenario(data: dict[str, Any], source: str = "<in memory>") -> ForceScenario:
     """Build a scenario from parsed TOML data; errors name the key path and the value."""
     top = _take(
@@ -204,48 +275,7 @@ def parse_scenario(data: dict[str, Any], source: str = "<in memory>") -> ForceSc
         raise ScenarioError("setpoint.force_N: missing (the desired force [N])")
     setpoint = _profile(sp, "setpoint", "times_s", "force_N", "interpolation", 0.0)
 
-    ctrl = _take(
-        top.get("controller", {}),
-        "controller",
-        {
-            "type",
-            "rate_hz",
-            "force_limit_N",
-            "stroke_m",
-            "setpoint_bandwidth_rad_s",
-            "impedance",
-            "adaptive",
-            "position_loop",
-        },
-    )
-    kind = ctrl.get("type", "adaptive")
-    if kind not in ("adaptive", "impedance"):
-        raise ScenarioError(f"controller.type = {kind!r}: must be 'adaptive' or 'impedance'")
-    if kind == "impedance" and "adaptive" in ctrl:
-        raise ScenarioError("controller.adaptive: not allowed with controller.type = 'impedance'")
-    impedance = _build(ImpedanceParams, ctrl.get("impedance", {}), "controller.impedance")
-    adaptive = (
-        _build(AdaptiveParams, ctrl.get("adaptive", {}), "controller.adaptive")
-        if kind == "adaptive"
-        else None
-    )
-    loop = _build(PositionLoopParams, ctrl.get("position_loop", {}), "controller.position_loop")
-    simple = {
-        k: ctrl[k]
-        for k in ("rate_hz", "force_limit_N", "stroke_m", "setpoint_bandwidth_rad_s")
-        if k in ctrl
-    }
-    try:
-        config = ControllerConfig(
-            impedance=impedance,
-            adaptive=adaptive,
-            position_loop=loop,
-            sensor=sensor,
-            model=plant,
-            **simple,
-        )
-    except ScenarioError as exc:
-        raise ScenarioError(str(exc)) from exc
+    config = parse_controller(top.get("controller", {}), "controller", sensor=sensor, model=plant)
 
     steps_data = top.get("steps", [])
     if not isinstance(steps_data, list):

@@ -38,12 +38,11 @@ from typing import Any
 import numpy as np
 
 from force_control import (
-    AdaptiveParams,
     ControllerConfig,
     ForceSensorParams,
-    ImpedanceParams,
-    PositionLoopParams,
     ScenarioError,
+    build_stated_model,
+    parse_controller,
 )
 from planner import (
     CircleLineCircleParams,
@@ -329,64 +328,22 @@ def _workpiece(data: dict[str, Any], base: Path) -> Workpiece:
 
 
 def _controller(force: dict[str, Any], rate_hz: float) -> ControllerConfig:
-    ctrl = _table(
-        force,
-        "controller",
-        {
-            "type",
-            "force_limit_N",
-            "stroke_m",
-            "setpoint_bandwidth_rad_s",
-            "impedance",
-            "adaptive",
-            "position_loop",
-        },
-        "force.",
-    )
-    kind = ctrl.get("type", "adaptive")
-    if kind not in ("adaptive", "impedance"):
-        raise JobError(f"force.controller.type = {kind!r}: must be 'adaptive' or 'impedance'")
-    prefix = "force.controller"
-    impedance = _build(
-        ImpedanceParams,
-        _table(ctrl, "impedance", _names(ImpedanceParams), f"{prefix}."),
-        f"{prefix}.impedance",
-        "impedance",
-    )
-    adaptive_table = _table(ctrl, "adaptive", _names(AdaptiveParams), f"{prefix}.")
-    if kind == "impedance" and adaptive_table:
-        raise JobError(f"{prefix}.adaptive: not allowed with {prefix}.type = 'impedance'")
-    adaptive = (
-        _build(AdaptiveParams, adaptive_table, f"{prefix}.adaptive", "adaptive")
-        if kind == "adaptive"
-        else None
-    )
-    loop = _build(
-        PositionLoopParams,
-        _table(ctrl, "position_loop", _names(PositionLoopParams), f"{prefix}."),
-        f"{prefix}.position_loop",
-        "position_loop",
-    )
     sensor = _build(
         ForceSensorParams,
         _table(force, "sensor", _names(ForceSensorParams), "force."),
         "force.sensor",
         "sensor",
     )
-    simple = {
-        k: ctrl[k] for k in ("force_limit_N", "stroke_m", "setpoint_bandwidth_rad_s") if k in ctrl
-    }
     try:
-        return ControllerConfig(
-            impedance=impedance,
-            adaptive=adaptive,
-            position_loop=loop,
+        return parse_controller(
+            force.get("controller", {}),
+            "force.controller",
             sensor=sensor,
+            model=build_stated_model(),
             rate_hz=rate_hz,
-            **simple,
         )
     except ScenarioError as exc:
-        raise JobError(str(exc).replace("controller.", f"{prefix}.", 1)) from exc
+        raise JobError(str(exc)) from exc
 
 
 def _force_profile(force: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
