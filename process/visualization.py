@@ -29,6 +29,7 @@ import numpy as np
 import pinocchio as pin
 import umsgpack
 from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation
 
 from planner import Trajectory, Workpiece
 from robot_description import HybridRobot
@@ -268,44 +269,53 @@ def build_preview_scene(
 
     frames = min(MAX_FRAMES, max(2, int(trajectory.duration_s * ANIMATION_FPS) + 1))
     times = np.linspace(0.0, trajectory.duration_s, frames)
-    samples = np.clip(
-        np.round(times / (trajectory.t_s[1] - trajectory.t_s[0])).astype(int),
-        0,
-        trajectory.t_s.size - 1,
-    )
+    dt = trajectory.t_s[1] - trajectory.t_s[0]
+    samples = np.clip(np.round(times / dt).astype(int), 0, trajectory.t_s.size - 1)
     fps = (frames - 1) / max(trajectory.duration_s, 1e-9)
-    animation = meshcat.animation.Animation(default_framerate=fps)
     model, data = robot.model, robot.data
-    link_ids = {name.split("/")[0]: model.getFrameId(name.split("/")[0]) for name, *_ in visuals}
-    anchors = robot.compute_anchor_positions(trajectory.q[samples])
-    viewer = _Recorder()
+    links = sorted({name.split("/")[0] for name, *_ in visuals})
+    link_ids = {link: model.getFrameId(link) for link in links}
+    placements = {link: np.empty((frames, 4, 4)) for link in links}
     for f, i in enumerate(samples):
         pin.framesForwardKinematics(model, data, trajectory.q[i])
-        with animation.at_frame(viewer, f) as frame:
-            for name, _, offset, _ in visuals:
-                link = name.split("/")[0]
-                placement = data.oMf[link_ids[link]]
-                world = np.eye(4)
-                world[:3, :3], world[:3, 3] = placement.rotation, placement.translation
-                transform = world @ offset
-                frame[f"robot/{name}"].set_transform(transform)
-                if f == 0:
-                    scene.transforms[f"robot/{name}"] = transform
-            for k in range(3):
-                m = _leg_transform(anchors[0][f, k], anchors[1][f, k])
-                length = float(np.linalg.norm(m[:3, 1]))
-                unit = m.copy()
-                unit[:3, 1] /= length
-                frame[f"robot/leg{k + 1}"].set_transform(unit)
-                frame[f"robot/leg{k + 1}"].set_property("scale", "vector3", [1.0, length, 1.0])
-                if f == 0:
-                    scene.transforms[f"robot/leg{k + 1}"] = unit
-                    scene.properties.append((f"robot/leg{k + 1}", "scale", [1.0, length, 1.0]))
-            tip = np.eye(4)
-            tip[:3, 3] = trajectory.tip_position_m[i]
-            frame["tool_tip"].set_transform(tip)
-            if f == 0:
-                scene.transforms["tool_tip"] = tip
+        for link in links:
+            m = data.oMf[link_ids[link]]
+            placements[link][f] = np.eye(4)
+            placements[link][f, :3, :3], placements[link][f, :3, 3] = m.rotation, m.translation
+    tracks: dict[str, FloatArray] = {}
+    for name, _, offset, _ in visuals:
+        tracks[f"robot/{name}"] = placements[name.split("/")[0]] @ offset
+    base, platform = robot.compute_anchor_positions(trajectory.q[samples])
+    scales: dict[str, FloatArray] = {}
+    for k in range(3):
+        unit = np.array([_leg_transform(base[f, k], platform[f, k]) for f in range(frames)])
+        length = np.linalg.norm(unit[:, :3, 1], axis=1)
+        unit[:, :3, 1] /= length[:, None]
+        tracks[f"robot/leg{k + 1}"] = unit
+        scales[f"robot/leg{k + 1}"] = length
+    tip = np.tile(np.eye(4), (frames, 1, 1))
+    tip[:, :3, 3] = trajectory.tip_position_m[samples]
+    tracks["tool_tip"] = tip
+    animation = meshcat.animation.Animation(default_framerate=fps)
+    keys = list(range(frames))
+    for name, matrices in tracks.items():
+        quaternions = Rotation.from_matrix(matrices[:, :3, :3]).as_quat()  # x, y, z, w
+        clip_tracks = {
+            "position": meshcat.animation.AnimationTrack(
+                "position", "vector3", keys, matrices[:, :3, 3].tolist()
+            ),
+            "quaternion": meshcat.animation.AnimationTrack(
+                "quaternion", "quaternion", keys, quaternions.tolist()
+            ),
+        }
+        if name in scales:
+            values = [[1.0, float(x), 1.0] for x in scales[name]]
+            clip_tracks["scale"] = meshcat.animation.AnimationTrack(
+                "scale", "vector3", keys, values
+            )
+            scene.properties.append((name, "scale", values[0]))
+        animation.clips[_path(name)] = meshcat.animation.AnimationClip(tracks=clip_tracks, fps=fps)
+        scene.transforms[name] = matrices[0]
     scene.animation = animation
     scene.duration_s = trajectory.duration_s
     scene.camera_target = workpiece.placement.matrix[:3, 3].copy()
@@ -317,15 +327,6 @@ def build_preview_scene(
     camera = [float(target[0] + 1.9), float(target[2] + 1.3), float(-(target[1] - 1.9))]
     scene.properties.append(("/Cameras/default/rotated/<object>", "position", camera))
     return scene
-
-
-class _Recorder:
-    """Stands in for a Visualizer while recording animation frames (they only need a path)."""
-
-    path = meshcat.path.Path(("meshcat",))
-
-    def __getitem__(self, name: str) -> _Recorder:
-        return self
 
 
 _PAGE = """<!DOCTYPE html>
