@@ -47,10 +47,10 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 FORCE_SPAN_N = 2.0
 """Force error at which the path's colour saturates [N]."""
-MAX_PATH_VERTICES = 90_000
+MAX_PATH_VERTICES = 85_000
 """Longer polishing segments are decimated to this many path vertices."""
 ANIMATION_FPS = 6
-MAX_FRAMES = 900
+MAX_FRAMES = 600
 ARROW_SPACING_M = 0.05
 ARROW_SCALE_M_PER_N = 0.003
 
