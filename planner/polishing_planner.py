@@ -129,6 +129,14 @@ def _polish_samples(
     }
 
 
+def _take_samples(
+    samples: dict[str, FloatArray], t: FloatArray, dt: float
+) -> dict[str, FloatArray]:
+    """The precomputed samples at local times t (whole multiples of dt)."""
+    index = np.clip(np.round(t / dt).astype(int), 0, samples["s"].size - 1)
+    return {key: value[index] for key, value in samples.items()}
+
+
 def _straight_move(
     robot: HybridRobot,
     point: FloatArray,
@@ -220,7 +228,9 @@ def _transfer(
 
 def _assemble(pieces: list[tuple[_Piece, int, float]], dt: float) -> dict[str, FloatArray]:
     """Sample the pieces on one uniform clock; the last rest pose is held to the next tick."""
-    durations = np.array([p.duration for p, _, _ in pieces])
+    # Every piece lasts a whole number of servo periods (the rest pose at its end is held for
+    # the fraction): each then starts on a tick, so its samples fall at k dt of its own clock.
+    durations = np.array([np.ceil(p.duration / dt - 1e-9) * dt for p, _, _ in pieces])
     starts = np.concatenate([[0.0], np.cumsum(durations)])
     n = int(np.ceil(starts[-1] / dt - 1e-9)) + 1
     t = np.arange(n) * dt
@@ -290,8 +300,9 @@ def plan_polishing(
         law = compute_time_law(
             actuators_of_s, length, grid, vlim_full * v_factor, alim_full * a_factor, feed_cap
         )
-        t_polish = np.arange(int(np.floor(law.duration_s / dt)) + 1) * dt
-        check = _polish_samples(robot, path, law, np.append(t_polish, law.duration_s))
+        # The samples the trajectory will hold (see `_assemble`): checked here, reused there.
+        t_polish = np.arange(int(np.ceil(law.duration_s / dt - 1e-9)) + 1) * dt
+        check = _polish_samples(robot, path, law, t_polish)
         v_ratio, a_ratio = _peak_ratios(check["av"], check["aa"], vlim_full, alim_full)
         over_v = v_ratio > 1.0 + 0.5 * limits.limit_tolerance
         over_a = a_ratio > 1.0 + 0.5 * limits.limit_tolerance
@@ -321,7 +332,7 @@ def plan_polishing(
     pieces = [
         (_transfer(robot, home.actuators[0], above_start.actuators[0], limits, home.q[0]), 0, 0.0),
         (_straight_move(robot, p0, n0, limits.clearance_m, 0.0, limits), 0, 0.0),
-        (_Piece("polish", law.duration_s, lambda t: _polish_samples(robot, path, law, t)), 1, 0.0),
+        (_Piece("polish", law.duration_s, lambda t: _take_samples(check, t, dt)), 1, 0.0),
         (_straight_move(robot, p1, n1, 0.0, limits.clearance_m, limits), 2, length),
         (_transfer(robot, above_end.actuators[0], home.actuators[0], limits, home.q[0]), 2, length),
     ]
