@@ -91,9 +91,25 @@ def _command_run(args: argparse.Namespace) -> int:
     stage = {"n": 0}
     clock = {"t": time.perf_counter()}
 
+    tty = sys.stdout.isatty()
+    stages = 7
+    started = {"t": time.perf_counter()}
+
     def progress(message: str) -> None:
+        # On a terminal one bar over the stages, redrawn in place with the elapsed time; in a
+        # log, one plain line per stage.
         stage["n"] += 1
-        print(f"  [{stage['n']}/7] {message} ...", flush=True)
+        elapsed = time.perf_counter() - started["t"]
+        if tty:
+            done = stage["n"] - 1
+            bar = "#" * (4 * done) + "." * (4 * (stages - done))
+            print(
+                f"\r  [{bar}] {stage['n']}/{stages} {message:<60.60s} {elapsed:6.1f} s",
+                end="",
+                flush=True,
+            )
+        else:
+            print(f"  [{stage['n']}/{stages}] {message} ... ({elapsed:.1f} s)", flush=True)
 
     from planner import LimitViolationError
 
@@ -102,6 +118,13 @@ def _command_run(args: argparse.Namespace) -> int:
     except LimitViolationError as exc:
         print(f"polishplan run: check failed, nothing written: {exc}", file=sys.stderr)
         return EXIT_CHECK_FAILED
+    if tty:
+        bar = "#" * (4 * stages)
+        print(
+            f"\r  [{bar}] {stages}/{stages} done{'':<56s} "
+            f"{time.perf_counter() - started['t']:6.1f} s",
+            flush=True,
+        )
     report = result.report
     planner = report["planner"]
     feed = planner["feed"]
