@@ -71,7 +71,17 @@ class Placement:
     def to_world(self, points: FloatArray, normals: FloatArray) -> SurfacePoints:
         """Points and normals from the local frame to the world frame."""
         m = self.matrix
-        return SurfacePoints(points @ m[:3, :3].T + m[:3, 3], normals @ m[:3, :3].T)
+        if np.array_equal(m, np.eye(4)):
+            return SurfacePoints(points, normals)
+        # Column by column: (N x 3) @ (3 x 3) through BLAS is slow for tall thin arrays here.
+        rotation = m[:3, :3]
+        world_points = _rotate(points, rotation) + m[:3, 3]
+        return SurfacePoints(world_points, _rotate(normals, rotation))
+
+
+def _rotate(vectors: FloatArray, rotation: FloatArray) -> FloatArray:
+    x, y, z = vectors[:, 0:1], vectors[:, 1:2], vectors[:, 2:3]
+    return x * rotation[:, 0] + y * rotation[:, 1] + z * rotation[:, 2]
 
 
 @dataclass(frozen=True, kw_only=True)
