@@ -323,9 +323,13 @@ def build_preview_scene(
     # and the workpiece (the viewer's camera node is y-up: (x, z, -y) of the world).
     scene.properties.append(("/Background", "top_color", [1.0, 1.0, 1.0]))
     scene.properties.append(("/Background", "bottom_color", [0.85, 0.88, 0.92]))
+    # The camera 1.5 m out and about 1 m up in front of the workpiece, looking at it: the
+    # whole robot is in view above it.
     target = scene.camera_target
-    camera = [float(target[0] + 1.9), float(target[2] + 1.3), float(-(target[1] - 1.9))]
-    scene.properties.append(("/Cameras/default/rotated/<object>", "position", camera))
+    pivot = np.eye(4)
+    pivot[:3, 3] = [target[0], target[1], target[2] + 0.55]
+    scene.transforms["/Cameras/default"] = pivot
+    scene.properties.append(("/Cameras/default/rotated/<object>", "position", [1.5, 0.45, 1.5]))
     return scene
 
 
