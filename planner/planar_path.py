@@ -183,10 +183,16 @@ class PlanarPath:
             np.searchsorted(self.boundaries, s, side="right") - 1, 0, len(self.segments) - 1
         )
         points, tangents, curvature = np.empty((s.size, 2)), np.empty((s.size, 2)), np.empty(s.size)
-        for i in np.unique(index):
-            mask = index == i
-            p, t, k = self.segments[i].evaluate(s[mask] - self.boundaries[i])
-            points[mask], tangents[mask], curvature[mask] = p, t, k
+        # Group the samples by segment in one sort (a mask per segment would cost
+        # samples x segments: quadratic for jobs of many passes).
+        order = np.argsort(index, kind="stable")
+        counts = np.bincount(index, minlength=len(self.segments))
+        start = 0
+        for i in np.flatnonzero(counts):
+            take = order[start : start + counts[i]]
+            start += counts[i]
+            p, t, k = self.segments[i].evaluate(s[take] - self.boundaries[i])
+            points[take], tangents[take], curvature[take] = p, t, k
         return points, tangents, curvature
 
     def segment_labels(self, s: ArrayLike) -> list[str]:
