@@ -247,7 +247,7 @@ def _command_view(args: argparse.Namespace) -> int:
 
 
 def _command_check_program(args: argparse.Namespace) -> int:
-    from process.program_check import ProgramSyntaxError, check_program
+    from process.program_check import check_program
     from robot_description import HybridRobot, load_geometry
 
     robot = HybridRobot(load_geometry(args.robot)) if args.robot else HybridRobot()
@@ -280,15 +280,7 @@ def _command_check_program(args: argparse.Namespace) -> int:
             + (", path" if "max_tip_deviation_m" in figures else "")
         )
         return EXIT_OK
-    syntax = any(
-        e.startswith("line")
-        and "exceeds" not in e
-        and "jumps" not in e
-        and "from the planned" not in e
-        for e in result.errors
-    )
-    del ProgramSyntaxError
-    return EXIT_BAD_INPUT if syntax else EXIT_CHECK_FAILED
+    return EXIT_BAD_INPUT if result.syntax_error else EXIT_CHECK_FAILED
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -44,6 +44,7 @@ class ProgramCheck:
     errors: list[str] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
     figures: dict[str, Any] = field(default_factory=dict)
+    syntax_error: bool = False
 
     @property
     def valid(self) -> bool:
@@ -223,6 +224,7 @@ def check_program(
         segments, info = _parse(lines)
     except ProgramSyntaxError as exc:
         result.errors.append(str(exc))
+        result.syntax_error = True
         return result
     result.figures.update(info)
     result.figures["pvt_segments"] = len(segments)
