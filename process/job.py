@@ -121,6 +121,8 @@ class SurfaceModel:
         The pad presses on all it covers: the stiffness is the area-weighted mean over the pad
         (parallel springs), so crossing a boundary takes the pad's diameter, not an instant.
         """
+        if not self.regions:  # uniform: nothing to average
+            return np.full(uv.shape[0], self.stiffness_N_per_m)
         offsets = _disk_samples(pad_radius_m)
         total = np.zeros(uv.shape[0])
         for offset in offsets:
