@@ -156,7 +156,8 @@ def plot_trajectory(
     for ax in axes:
         ax.grid(alpha=0.3)
     fig.text(0.01, 0.005, "red dashed: limits", fontsize=8, color="red")
-    fig.tight_layout()
+    # Fixed margins: tight_layout costs ~0.2 s on five stacked axes.
+    fig.subplots_adjust(left=0.09, right=0.98, top=0.96, bottom=0.05, hspace=0.22)
     fig.savefig(path)
     plt.close(fig)
 
