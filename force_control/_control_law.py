@@ -224,6 +224,21 @@ def controller_step(
 
 
 @njit
+def record_sample(
+    out: np.ndarray, k: int, s: np.ndarray, f_true: float, f_meas: float, y: float, u: float
+) -> None:
+    """Row k of a simulation's output: forces, piston, valve, estimates, reference, origin."""
+    out[k, 0] = f_true
+    out[k, 1] = f_meas
+    out[k, 2] = y
+    out[k, 3] = u
+    out[k, 4] = s[S_K_HAT]
+    out[k, 5] = s[S_Y_0] + s[S_KY_HAT] / s[S_K_HAT]
+    out[k, 6] = s[S_Y_R]
+    out[k, 7] = s[S_Y_0]
+
+
+@njit
 def run_linear_loop(
     p: np.ndarray,
     s: np.ndarray,
@@ -254,14 +269,7 @@ def run_linear_loop(
         if k % hold == 0:  # a new sensor reading; held until the next
             f_meas = f_true + noise[k]
         u = controller_step(p, s, f_meas, x1, f_d[k])
-        out[k, 0] = f_true
-        out[k, 1] = f_meas
-        out[k, 2] = x1
-        out[k, 3] = u
-        out[k, 4] = s[S_K_HAT]
-        out[k, 5] = s[S_Y_0] + s[S_KY_HAT] / s[S_K_HAT]
-        out[k, 6] = s[S_Y_R]
-        out[k, 7] = s[S_Y_0]
+        record_sample(out, k, s, f_true, f_meas, x1, u)
         m = mode[k] if in_contact else 0
         w = (k_e[k] * y_e[k] if in_contact else 0.0) + disturbance[k]
         n1 = (

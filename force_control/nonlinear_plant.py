@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from force_control._control_law import S_K_HAT, S_KY_HAT, S_Y_0, S_Y_R, controller_step
+from force_control._control_law import controller_step, record_sample
 from force_control._jit import njit
 from force_control._validation import check_number
 from force_control.pneumatic_plant import (
@@ -324,12 +324,5 @@ def run_nonlinear_loop(
         if k % hold == 0:  # a new sensor reading; held until the next
             f_meas = f_true + noise[k]
         u = controller_step(p, s, f_meas, x[0], f_d[k])
-        out[k, 0] = f_true
-        out[k, 1] = f_meas
-        out[k, 2] = x[0]
-        out[k, 3] = u
-        out[k, 4] = s[S_K_HAT]
-        out[k, 5] = s[S_Y_0] + s[S_KY_HAT] / s[S_K_HAT]
-        out[k, 6] = s[S_Y_R]
-        out[k, 7] = s[S_Y_0]
+        record_sample(out, k, s, f_true, f_meas, x[0], u)
         _rk4_steps(c, x, u, k_e[k], y_e[k], dt / n_sub, n_sub)

@@ -239,14 +239,15 @@ def check_program(
         taus.append(np.arange(1, n + 1) * seg.duration_s / n)
         owners.append(np.full(n, k))
     owner, tau = np.concatenate(owners), np.concatenate(taus)
-    start = np.array([s.start for s in segments])[owner]
-    v0 = np.array([s.start_velocity for s in segments])[owner]
-    end = np.array([s.end for s in segments])[owner]
-    v1 = np.array([s.end_velocity for s in segments])[owner]
-    duration = np.array([s.duration_s for s in segments])[owner]
-    p, v, a = compute_hermite(start, v0, end, v1, duration, tau)
+    # The segments' boundary data, one row per segment, used for samples and kinks alike.
+    ends = tuple(
+        np.array([getattr(seg, f) for seg in segments])
+        for f in ("start", "start_velocity", "end", "end_velocity")
+    )
+    durations = np.array([seg.duration_s for seg in segments])
+    p, v, a = compute_hermite(*(x[owner] for x in ends), durations[owner], tau)
     p, v, a = _to_si(p), _to_si(v), _to_si(a)
-    t = np.cumsum(np.concatenate([[0.0], [s.duration_s for s in segments]]))[owner] + tau
+    t = np.cumsum(np.concatenate([[0.0], durations]))[owner] + tau
     line_of = np.array([s.line for s in segments])[owner]
 
     g = robot.geometry
@@ -263,22 +264,8 @@ def check_program(
                 f"its limit {bound[j]:.5g} {units[j]} by {ratio[i, j] - 1:.1%}"
             )
     # Kinks: the acceleration jumps at a boundary by more than a whole limit.
-    _, _, a_end = compute_hermite(
-        *(
-            np.array([getattr(s, f) for s in segments])
-            for f in ("start", "start_velocity", "end", "end_velocity")
-        ),
-        np.array([s.duration_s for s in segments]),
-        np.array([s.duration_s for s in segments]),
-    )
-    _, _, a_start = compute_hermite(
-        *(
-            np.array([getattr(s, f) for s in segments])
-            for f in ("start", "start_velocity", "end", "end_velocity")
-        ),
-        np.array([s.duration_s for s in segments]),
-        np.zeros(len(segments)),
-    )
+    _, _, a_end = compute_hermite(*ends, durations, durations)
+    _, _, a_start = compute_hermite(*ends, durations, np.zeros(len(segments)))
     jump = np.abs(_to_si(a_start[1:]) - _to_si(a_end[:-1])) / g.actuator_acceleration_limit
     if jump.size and np.max(jump) > 1.0:
         k, j = np.unravel_index(int(np.argmax(jump)), jump.shape)
