@@ -183,14 +183,22 @@ class PlanarPath:
             np.searchsorted(self.boundaries, s, side="right") - 1, 0, len(self.segments) - 1
         )
         points, tangents, curvature = np.empty((s.size, 2)), np.empty((s.size, 2)), np.empty(s.size)
-        # Group the samples by segment in one sort (a mask per segment would cost
-        # samples x segments: quadratic for jobs of many passes).
-        order = np.argsort(index, kind="stable")
-        counts = np.bincount(index, minlength=len(self.segments))
-        start = 0
-        for i in np.flatnonzero(counts):
-            take = order[start : start + counts[i]]
-            start += counts[i]
+        if s.size > 1 and np.all(index[1:] >= index[:-1]):
+            # Sorted by segment (a time line): each segment's samples are one slice.
+            bounds = np.searchsorted(index, np.arange(len(self.segments) + 1))
+            groups = [
+                (i, slice(bounds[i], bounds[i + 1]))
+                for i in range(len(self.segments))
+                if bounds[i + 1] > bounds[i]
+            ]
+        else:
+            # Group the samples by segment in one sort (a mask per segment would cost
+            # samples x segments: quadratic for jobs of many passes).
+            order = np.argsort(index, kind="stable")
+            counts = np.bincount(index, minlength=len(self.segments))
+            ends = np.cumsum(counts)
+            groups = [(i, order[ends[i] - counts[i] : ends[i]]) for i in np.flatnonzero(counts)]
+        for i, take in groups:
             p, t, k = self.segments[i].evaluate(s[take] - self.boundaries[i])
             points[take], tangents[take], curvature[take] = p, t, k
         return points, tangents, curvature

@@ -5,9 +5,10 @@ Stages and where the actuator coordinates come from:
 - approach: ruckig from the home pose to the clearance point above the path's start, in
   actuator space; then a straight descent along the surface normal (ruckig on the height,
   closed-form IK at each sample);
-- polish: the time law s(t) from toppra; at each servo sample the tool pose at s(t) and its
-  closed-form IK, da/ds and d2a/ds2 by central differences of that IK (no interpolation of
-  joint values between sparse samples, which would distort the feed);
+- polish: the time law s(t) (`feed_time_law.py`: the feed where the limits allow it, toppra
+  elsewhere); at each servo sample the tool pose at s(t) and its closed-form IK (no
+  interpolation of joint values between samples, which would distort the feed), da/ds and
+  d2a/ds2 from `ActuatorPath`'s table of central differences of that IK;
 - retract: the reverse of the approach from the path's end.
 Each stage starts and ends at rest with zero acceleration, so position, velocity and
 acceleration are continuous across the joins. If a sample exceeds a speed or acceleration
@@ -25,10 +26,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from planner._kernels import compute_column_peaks, compute_pose_errors
+from planner.actuator_path import DERIVATIVE_STEP_M, ActuatorPath
 from planner.exceptions import LimitViolationError, PathError
+from planner.feed_time_law import compute_feed_time_law
 from planner.jerk_limited import compute_jerk_limited_motion
 from planner.planner_limits import PlannerLimits
-from planner.time_parameterization import TimeLaw, compute_time_law
+from planner.time_parameterization import TimeLaw
 from planner.tool_path import ToolPath
 from planner.trajectory import SEGMENTS, Trajectory
 from robot_description import HybridRobot, UnreachableError
@@ -36,8 +40,6 @@ from robot_description import HybridRobot, UnreachableError
 __all__ = ["PlanResult", "UnreachablePathError", "plan_polishing"]
 
 FloatArray = NDArray[np.float64]
-DERIVATIVE_STEP_M = 1e-4
-"""Step of the central differences of the IK along s [m]."""
 CHECK_STEP_M = 5e-4
 """Spacing of the reachability check along the path [m]."""
 MAX_TIGHTENINGS = 6
@@ -99,32 +101,18 @@ def _grid(length: float, limits: PlannerLimits) -> FloatArray:
 
 
 def _polish_samples(
-    robot: HybridRobot, path: ToolPath, law: TimeLaw, t: FloatArray
+    actuator_path: ActuatorPath, law: TimeLaw, t: FloatArray
 ) -> dict[str, FloatArray]:
     s, sd, sdd = law.sample(t)
-    h = DERIVATIVE_STEP_M
-    poses = path.evaluate(s)
-    centre = robot.compute_inverse_kinematics(
-        poses.tip_position_m, poses.tool_axis, check_limits=False
-    )
-    plus = path.evaluate(s + h)
-    minus = path.evaluate(s - h)
-    a_plus = robot.compute_inverse_kinematics(
-        plus.tip_position_m, plus.tool_axis, check_limits=False
-    )
-    a_minus = robot.compute_inverse_kinematics(
-        minus.tip_position_m, minus.tool_axis, check_limits=False
-    )
-    da = (a_plus.actuators - a_minus.actuators) / (2 * h)
-    dda = (a_plus.actuators - 2 * centre.actuators + a_minus.actuators) / h**2
+    poses, joints, velocity, acceleration = actuator_path.sample_motion(s, sd, sdd)
     return {
         "s": s,
         "tip": poses.tip_position_m,
         "axis": poses.tool_axis,
-        "q": centre.q,
-        "a": centre.actuators,
-        "av": da * sd[:, None],
-        "aa": dda * (sd**2)[:, None] + da * sdd[:, None],
+        "q": joints.q,
+        "a": joints.actuators,
+        "av": velocity,
+        "aa": acceleration,
         "path_speed": sd,
     }
 
@@ -134,6 +122,8 @@ def _take_samples(
 ) -> dict[str, FloatArray]:
     """The precomputed samples at local times t (whole multiples of dt)."""
     index = np.clip(np.round(t / dt).astype(int), 0, samples["s"].size - 1)
+    if index.size and np.array_equal(index, np.arange(index[0], index[0] + index.size)):
+        return {key: value[index[0] : index[0] + index.size] for key, value in samples.items()}
     return {key: value[index] for key, value in samples.items()}
 
 
@@ -230,24 +220,25 @@ def _assemble(pieces: list[tuple[_Piece, int, float]], dt: float) -> dict[str, F
     """Sample the pieces on one uniform clock; the last rest pose is held to the next tick."""
     # Every piece lasts a whole number of servo periods (the rest pose at its end is held for
     # the fraction): each then starts on a tick, so its samples fall at k dt of its own clock.
-    durations = np.array([np.ceil(p.duration / dt - 1e-9) * dt for p, _, _ in pieces])
-    starts = np.concatenate([[0.0], np.cumsum(durations)])
-    n = int(np.ceil(starts[-1] / dt - 1e-9)) + 1
+    ticks = [int(np.ceil(p.duration / dt - 1e-9)) for p, _, _ in pieces]
+    starts = np.concatenate([[0], np.cumsum(ticks)]).astype(int)
+    n = int(starts[-1]) + 1
+    starts[-1] = n  # the last piece also gives the final sample
     t = np.arange(n) * dt
-    index = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(pieces) - 1)
     columns: dict[str, FloatArray] = {}
     for i, (piece, code, s_value) in enumerate(pieces):
-        mask = index == i
-        if not np.any(mask):
+        rows = slice(int(starts[i]), int(starts[i + 1]))
+        count = rows.stop - rows.start
+        if count <= 0:
             continue
-        values = piece.sample(t[mask] - starts[i])
-        values.setdefault("s", np.full(int(mask.sum()), s_value))
-        values.setdefault("path_speed", np.zeros(int(mask.sum())))
-        values["segment"] = np.full(int(mask.sum()), code, dtype=np.int8)
+        values = piece.sample(np.arange(count) * dt)
+        values.setdefault("s", np.full(count, s_value))
+        values.setdefault("path_speed", np.zeros(count))
+        values["segment"] = np.full(count, code, dtype=np.int8)
         for key, value in values.items():
             if key not in columns:
                 columns[key] = np.zeros((n, *np.shape(value)[1:]), dtype=np.asarray(value).dtype)
-            columns[key][mask] = value
+            columns[key][rows] = value
     columns["t"] = t
     return columns
 
@@ -256,7 +247,7 @@ def _peak_ratios(
     av: FloatArray, aa: FloatArray, vlim: FloatArray, alim: FloatArray
 ) -> tuple[FloatArray, FloatArray]:
     """Peak |v| / limit and |a| / limit per actuator."""
-    return np.max(np.abs(av), axis=0) / vlim, np.max(np.abs(aa), axis=0) / alim
+    return compute_column_peaks(av)[0] / vlim, compute_column_peaks(aa)[0] / alim
 
 
 def plan_polishing(
@@ -281,11 +272,7 @@ def plan_polishing(
     length = path.length
     ramp = min(limits.ramp_length_m, 0.5 * length)
 
-    def actuators_of_s(s: FloatArray) -> FloatArray:
-        poses = path.evaluate(s)
-        return robot.compute_inverse_kinematics(
-            poses.tip_position_m, poses.tool_axis, check_limits=False
-        ).actuators
+    actuator_path = ActuatorPath(robot, path)
 
     def feed_cap(s: FloatArray) -> FloatArray:
         x = _smoothstep(s / ramp) * _smoothstep((length - s) / ramp)
@@ -297,15 +284,20 @@ def plan_polishing(
     v_factor, a_factor = np.ones(5), np.ones(5)
     tightenings = 0
     while True:
-        law = compute_time_law(
-            actuators_of_s, length, grid, vlim_full * v_factor, alim_full * a_factor, feed_cap
+        law, toppra_stretches = compute_feed_time_law(
+            actuator_path,
+            grid,
+            vlim_full * v_factor,
+            alim_full * a_factor,
+            limits.feed_m_s,
+            feed_cap,
         )
         # The samples the trajectory will hold (see `_assemble`): checked here, reused there.
         t_polish = np.arange(int(np.ceil(law.duration_s / dt - 1e-9)) + 1) * dt
-        check = _polish_samples(robot, path, law, t_polish)
+        check = _polish_samples(actuator_path, law, t_polish)
         v_ratio, a_ratio = _peak_ratios(check["av"], check["aa"], vlim_full, alim_full)
-        over_v = v_ratio > 1.0 + 0.5 * limits.limit_tolerance
-        over_a = a_ratio > 1.0 + 0.5 * limits.limit_tolerance
+        over_v = ~(v_ratio <= 1.0 + 0.5 * limits.limit_tolerance)
+        over_a = ~(a_ratio <= 1.0 + 0.5 * limits.limit_tolerance)
         if not (np.any(over_v) or np.any(over_a)):
             break
         tightenings += 1
@@ -341,9 +333,11 @@ def plan_polishing(
 
     clock = time.perf_counter()
     # Feed: ds/dt on the polishing segment, the tip's speed (by differences) elsewhere.
-    feed = np.linalg.norm(np.gradient(columns["tip"], dt, axis=0), axis=1)
-    polish = columns["segment"] == SEGMENTS.index("polish")
-    feed[polish] = columns["path_speed"][polish]
+    feed = columns["path_speed"].copy()
+    polish = np.flatnonzero(columns["segment"] == SEGMENTS.index("polish"))
+    for rows in (slice(0, polish[0]), slice(polish[-1] + 1, feed.size)):
+        if rows.stop - rows.start >= 2:
+            feed[rows] = np.linalg.norm(np.gradient(columns["tip"][rows], dt, axis=0), axis=1)
     trajectory = Trajectory(
         t_s=columns["t"],
         segment=columns["segment"],
@@ -359,7 +353,9 @@ def plan_polishing(
     )
     verification = verify_trajectory(robot, path, trajectory, limits)
     timings["verification"] = time.perf_counter() - clock
-    report = _report(robot, path, trajectory, limits, verification, law, tightenings, timings)
+    report = _report(
+        robot, path, trajectory, limits, verification, law, toppra_stretches, tightenings, timings
+    )
     return PlanResult(trajectory, report)
 
 
@@ -376,17 +372,21 @@ def verify_trajectory(
     vlim, alim = g.actuator_velocity_limit, g.actuator_acceleration_limit
     names, v_units, a_units = ACTUATOR_LABELS, VELOCITY_UNITS, ACCELERATION_UNITS
     tol = limits.limit_tolerance
+    usage = {}
     for values, bound, kind, units in (
         (trajectory.actuator_velocity, vlim, "speed", v_units),
         (trajectory.actuator_acceleration, alim, "acceleration", a_units),
     ):
-        ratio = np.abs(values) / bound
-        bad = ratio > 1.0 + tol
+        peak, rows = compute_column_peaks(values)
+        ratio = peak / bound
+        usage[kind] = dict(zip(names, ratio.tolist(), strict=True))
+        bad = ~(ratio <= 1.0 + tol)
         if np.any(bad):
-            k, j = np.unravel_index(int(np.argmax(np.where(bad, ratio, 0.0))), ratio.shape)
+            j = int(np.argmax(np.where(bad, np.nan_to_num(ratio, nan=np.inf), 0.0)))
+            k = int(rows[j])
             raise LimitViolationError(
                 f"{names[j]} {kind} {values[k, j]:.5g} {units[j]} exceeds its limit "
-                f"{bound[j]:.5g} {units[j]} by {ratio[k, j] - 1:.2%} at t = "
+                f"{bound[j]:.5g} {units[j]} by {ratio[j] - 1:.2%} at t = "
                 f"{trajectory.t_s[k]:.3f} s ({SEGMENTS[trajectory.segment[k]]}, "
                 f"s = {trajectory.s_m[k]:.4f} m)"
             )
@@ -399,41 +399,26 @@ def verify_trajectory(
             f"s = {trajectory.s_m[k]:.4f} m)"
         )
     polish = trajectory.mask("polish")
-    reached = robot.compute_forward_kinematics_from_actuators(
+    reached_tip, reached_axis = robot.compute_tip_and_axis_from_actuators(
         trajectory.actuators[polish], trajectory.q[polish]
     )
     planned = path.evaluate(trajectory.s_m[polish])
-    tip_error = np.linalg.norm(reached.tip_position_m - planned.tip_position_m, axis=1)
-    cosine = np.clip(np.sum(reached.tool_axis * planned.tool_axis, axis=1), -1.0, 1.0)
-    axis_error = np.arccos(cosine)
-    if (
-        np.max(tip_error) > limits.path_tolerance_m
-        or np.max(axis_error) > limits.axis_tolerance_rad
-    ):
-        k = int(np.argmax(tip_error))
+    tip_error, tip_row, axis_error, axis_row = compute_pose_errors(
+        reached_tip, reached_axis, planned.tip_position_m, planned.tool_axis
+    )
+    if not (tip_error <= limits.path_tolerance_m and axis_error <= limits.axis_tolerance_rad):
+        k = tip_row if not (tip_error <= limits.path_tolerance_m) else axis_row
         raise LimitViolationError(
-            f"tool off the planned path: tip {np.max(tip_error):.3g} m (allowed "
-            f"{limits.path_tolerance_m:g} m), axis {np.degrees(np.max(axis_error)):.3g} deg "
+            f"tool off the planned path: tip {tip_error:.3g} m (allowed "
+            f"{limits.path_tolerance_m:g} m), axis {np.degrees(axis_error):.3g} deg "
             f"(allowed {np.degrees(limits.axis_tolerance_rad):g} deg) near s = "
             f"{trajectory.s_m[polish][k]:.4f} m"
         )
     return {
-        "max_tip_error_m": float(np.max(tip_error)),
-        "max_axis_error_deg": float(np.degrees(np.max(axis_error))),
-        "velocity_usage": dict(
-            zip(
-                names,
-                (np.max(np.abs(trajectory.actuator_velocity), axis=0) / vlim).tolist(),
-                strict=True,
-            )
-        ),
-        "acceleration_usage": dict(
-            zip(
-                names,
-                (np.max(np.abs(trajectory.actuator_acceleration), axis=0) / alim).tolist(),
-                strict=True,
-            )
-        ),
+        "max_tip_error_m": float(tip_error),
+        "max_axis_error_deg": float(np.degrees(axis_error)),
+        "velocity_usage": usage["speed"],
+        "acceleration_usage": usage["acceleration"],
         "position_usage": robot.compute_limit_usage(trajectory.q, trajectory.actuators),
         # Smooth along the path: every 10th sample (0.2 mm at 20 mm/s) finds its minimum.
         "min_singularity_measure": float(
@@ -485,6 +470,7 @@ def _report(
     limits: PlannerLimits,
     verification: dict[str, Any],
     law: TimeLaw,
+    toppra_stretches: list[tuple[float, float]],
     tightenings: int,
     timings: dict[str, float],
 ) -> dict[str, Any]:
@@ -510,7 +496,9 @@ def _report(
             "ramp_length_m": limits.ramp_length_m,
             "slow_regions": _slow_regions(robot, path, trajectory, limits),
         },
-        "toppra_grid_points": int(law.s_grid.size),
+        "time_law_grid_points": int(law.s_grid.size),
+        # toppra solves these stretches; the rest runs at the commanded feed (feed_time_law.py).
+        "toppra_stretches_m": [list(x) for x in toppra_stretches],
         "limit_tightenings": tightenings,
         "verification": verification,
         "runtime_s": timings,

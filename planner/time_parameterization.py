@@ -22,36 +22,25 @@ from toppra.interpolator import AbstractGeometricPath
 
 from planner.exceptions import TimeParameterizationError
 
-__all__ = ["FeedCapConstraint", "TimeLaw", "compute_time_law"]
+__all__ = ["FeedCapConstraint", "TimeLaw", "compute_time_law", "time_law_from_speeds"]
 
 FloatArray = NDArray[np.float64]
-toppra.setup_logging("WARNING")
+toppra.setup_logging("ERROR")  # failures become our errors; retries are expected
 
 
 class _FunctionPath(AbstractGeometricPath):
-    """A toppra path evaluated from a function of s, derivatives by central differences.
+    """A toppra path over [start, end] evaluated by `function(s, order)` (order 0, 1, 2)."""
 
-    The closed-form IK is exact at any s, so differentiating it is more faithful than
-    differentiating a spline through samples.
-    """
-
-    def __init__(self, function: Callable[[FloatArray], FloatArray], length: float, dof: int):
+    def __init__(
+        self, function: Callable[[FloatArray, int], FloatArray], start: float, end: float, dof: int
+    ):
         self._function = function
-        self._length = length
+        self._interval = np.array([start, end])
         self._dof = dof
-        self._step = 1e-4
 
     def __call__(self, path_positions: float | FloatArray, order: int = 0) -> FloatArray:
         s = np.atleast_1d(np.asarray(path_positions, dtype=float))
-        h = self._step
-        if order == 0:
-            values = self._function(s)
-        elif order == 1:
-            values = (self._function(s + h) - self._function(s - h)) / (2 * h)
-        elif order == 2:
-            values = (self._function(s + h) - 2 * self._function(s) + self._function(s - h)) / h**2
-        else:
-            raise ValueError(f"order {order} not supported")
+        values = self._function(s, order)
         return values[0] if np.ndim(path_positions) == 0 else values
 
     @property
@@ -60,7 +49,7 @@ class _FunctionPath(AbstractGeometricPath):
 
     @property
     def path_interval(self) -> FloatArray:
-        return np.array([0.0, self._length])
+        return self._interval
 
     @property
     def waypoints(self) -> None:
@@ -112,28 +101,32 @@ class TimeLaw(NamedTuple):
 
 
 def compute_time_law(
-    actuators_of_s: Callable[[FloatArray], FloatArray],
-    length_m: float,
+    path: Callable[[FloatArray, int], FloatArray],
     gridpoints: FloatArray,
     velocity_limit: FloatArray,
     acceleration_limit: FloatArray,
     feed_cap: Callable[[FloatArray], FloatArray],
+    sd_start: float = 0.0,
+    sd_end: float = 0.0,
 ) -> TimeLaw:
-    """The fastest rest-to-rest time law within the limits and under the feed cap.
+    """The fastest time law over the grid within the limits and under the feed cap.
 
     Args:
-        actuators_of_s: Actuator coordinates (N x dof) at arc lengths s (N) [m].
-        length_m: Path length [m].
-        gridpoints: toppra's grid, from 0 to length_m, increasing [m].
+        path: Actuator coordinates (order 0), their first (1) or second (2) derivative with
+            respect to s at arc lengths s (N): N x dof.
+        gridpoints: toppra's grid, increasing [m]; the time law runs from its first to its
+            last point (t = 0 at the first).
         velocity_limit: Largest |da/dt| per actuator [m/s, rad/s].
         acceleration_limit: Largest |d2a/dt2| per actuator [m/s^2, rad/s^2].
         feed_cap: Largest ds/dt at each s [m/s].
+        sd_start: ds/dt at the first grid point [m/s] (0: from rest).
+        sd_end: ds/dt at the last grid point [m/s] (0: to rest).
 
     Raises:
         TimeParameterizationError: toppra found no feasible parameterisation.
     """
     dof = int(np.size(velocity_limit))
-    path = _FunctionPath(actuators_of_s, length_m, dof)
+    s = np.asarray(gridpoints, dtype=float)
     try:
         constraints = [
             toppra.constraint.JointVelocityConstraint(np.asarray(velocity_limit, dtype=float)),
@@ -143,20 +136,33 @@ def compute_time_law(
             FeedCapConstraint(feed_cap, dof),
         ]
         algorithm = toppra.algorithm.TOPPRA(
-            constraints, path, gridpoints=np.asarray(gridpoints), solver_wrapper="seidel"
+            constraints,
+            _FunctionPath(path, float(s[0]), float(s[-1]), dof),
+            gridpoints=s,
+            solver_wrapper="seidel",
         )
-        algorithm.compute_parameterization(0.0, 0.0)
+        algorithm.compute_parameterization(float(sd_start), float(sd_end))
     except Exception as exc:  # toppra raises bare ValueError/AssertionError on bad input
         raise TimeParameterizationError(f"toppra failed: {exc}") from exc
     data = algorithm.problem_data
     if data.return_code != ParameterizationReturnCode.Ok or data.sd_vec is None:
         raise TimeParameterizationError(
-            f"toppra found no feasible time law ({data.return_code}): the limits cannot be met "
-            "along this path at rest-to-rest"
+            f"toppra found no feasible time law ({data.return_code}) on s = [{s[0]:.4f}, "
+            f"{s[-1]:.4f}] m from ds/dt = {sd_start:g} to {sd_end:g} m/s: the limits cannot "
+            "be met along this path"
         )
-    s = np.asarray(gridpoints, dtype=float)
     sd = np.maximum(np.asarray(data.sd_vec, dtype=float), 0.0)
-    sd[0] = sd[-1] = 0.0
+    sd[0], sd[-1] = sd_start, sd_end
+    return time_law_from_speeds(s, sd)
+
+
+def time_law_from_speeds(s: FloatArray, sd: FloatArray) -> TimeLaw:
+    """The time law with path speeds sd at s, constant path acceleration in between.
+
+    Raises:
+        TimeParameterizationError: Two neighbouring speeds are both zero (the law would
+            stop inside the path).
+    """
     ds = np.diff(s)
     mean = sd[1:] + sd[:-1]
     if np.any(mean <= 0.0):

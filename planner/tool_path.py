@@ -83,6 +83,10 @@ class ToolPath:
             points, normals = self.workpiece.placement.to_world(*self.workpiece.project_local(uv))
         return ToolPoses(points, -normals)
 
+    def segment_joints_m(self) -> FloatArray:
+        """Tip arc lengths of the joints between planar segments [m] (interior ones)."""
+        return np.interp(self.planar.boundaries[1:-1], self._planar_table, self._s_table)
+
     def segment_labels(self, s: ArrayLike) -> list[str]:
         """The planar segment ("outer circle", "blend", ...) at each s."""
         return self.planar.segment_labels(self.planar_arc_length(s))

@@ -1,4 +1,4 @@
-"""Closed-form kinematics of the 3-UPS/UP + 2R hybrid robot, vectorised over N poses.
+"""Closed-form kinematics of the 3-UPS/UP + 2R hybrid robot: numba kernels over N poses.
 
 Notation (see `geometry.py` for the frames): a = u1, b = u2 the central U joint's angles, p its
 extension, w1, w2 the wrist angles, O the U joint centre, e the wrist offset, L the tool length.
@@ -12,110 +12,334 @@ extension, w1, w2 the wrist angles, O the U joint centre, e the wrist offset, L 
 
 The inverse is unique on the branch |a|, |b|, |w1|, |w2| < pi/2, p > 0 (the only branch the
 robot can physically take), so "continuity along a path" holds by construction.
+
+Every kernel is a scalar loop over the poses compiled by numba (one pass over memory, no
+N x 3 x 3 temporaries): the planner evaluates them at every servo sample of hour-long jobs.
+All kernels live in this file: numba's on-disk cache only notices changes to a kernel's own
+file. Inputs are C-contiguous float64 arrays (the callers in `hybrid_robot.py` make sure).
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
 
-
-def compute_leg_frame(a: FloatArray, b: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Columns x, y, z (each N x 3) of R_leg for U angles a, b [rad]."""
-    sa, ca, sb, cb = np.sin(a), np.cos(a), np.sin(b), np.cos(b)
-    zero = np.zeros_like(a)
-    x = np.stack([cb, -sa * sb, ca * sb], axis=-1)
-    y = np.stack([zero, -ca, -sa], axis=-1)
-    z = np.stack([sb, sa * cb, -ca * cb], axis=-1)
-    return x, y, z
+FK_CONVERGED, FK_NOT_CONVERGED, FK_SINGULAR = 0, 1, 2
+"""Status codes of `solve_joints_from_actuators` per pose."""
 
 
-def compute_joints_from_pose(
-    origin: FloatArray,
-    wrist_offset: float,
-    tool_length: float,
-    tip: FloatArray,
-    axis: FloatArray,
-) -> FloatArray:
-    """Serial-equivalent joints q (N x 5) of tool poses (tip N x 3 [m], unit axis N x 3)."""
-    centre = tip - tool_length * axis
-    d = centre - origin
-    r = np.sqrt(np.einsum("ij,ij->i", d, d))
-    n = d / r[:, None]
-    a = np.arctan2(n[:, 1], -n[:, 2])
-    b = np.arctan2(n[:, 0], np.hypot(n[:, 1], n[:, 2]))
-    x, y, z = compute_leg_frame(a, b)
-    ax = np.einsum("ij,ij->i", x, axis)
-    ay = np.einsum("ij,ij->i", y, axis)
-    az = np.einsum("ij,ij->i", z, axis)
-    w2 = np.arctan2(ax, np.hypot(ay, az))
-    w1 = np.arctan2(-ay, az)
-    return np.stack([a, b, r - wrist_offset, w1, w2], axis=-1)
+@njit(cache=True, nogil=True)
+def _leg_lengths(origin, base, platform, sa, ca, sb, cb, p, out, row):
+    """Leg lengths of one pose into out[row, 0:3]."""
+    for k in range(3):
+        px, py, depth = platform[k, 0], platform[k, 1], platform[k, 2] + p
+        dx = origin[0] + cb * px + sb * depth - base[k, 0]
+        dy = origin[1] - sa * sb * px - ca * py + sa * cb * depth - base[k, 1]
+        dz = origin[2] + ca * sb * px - sa * py - ca * cb * depth - base[k, 2]
+        out[row, k] = math.sqrt(dx * dx + dy * dy + dz * dz)
 
 
-def compute_tool_from_joints(
-    origin: FloatArray, wrist_offset: float, tool_length: float, q: FloatArray
-) -> tuple[FloatArray, FloatArray, FloatArray]:
+@njit(cache=True, nogil=True)
+def _leg_jacobian_one(origin, base, platform, a, b, p, lengths, jac):
+    """Leg lengths (3) and d l / d(a, b, p) (3 x 3) of one pose, into lengths and jac."""
+    sa, ca, sb, cb = math.sin(a), math.cos(a), math.sin(b), math.cos(b)
+    for k in range(3):
+        px, py, depth = platform[k, 0], platform[k, 1], platform[k, 2] + p
+        dx = origin[0] + cb * px + sb * depth - base[k, 0]
+        dy = origin[1] - sa * sb * px - ca * py + sa * cb * depth - base[k, 1]
+        dz = origin[2] + ca * sb * px - sa * py - ca * cb * depth - base[k, 2]
+        length = math.sqrt(dx * dx + dy * dy + dz * dz)
+        lengths[k] = length
+        # d X / da = dx/da px + dy/da py + dz/da depth (dx/da = (0, -ca sb, -sa sb), ...).
+        da_y = -ca * sb * px + sa * py + ca * cb * depth
+        da_z = -sa * sb * px - ca * py + sa * cb * depth
+        db_x = -sb * px + cb * depth
+        db_y = -sa * cb * px - sa * sb * depth
+        db_z = ca * cb * px + ca * sb * depth
+        jac[k, 0] = (dy * da_y + dz * da_z) / length
+        jac[k, 1] = (dx * db_x + dy * db_y + dz * db_z) / length
+        jac[k, 2] = (dx * sb + dy * sa * cb - dz * ca * cb) / length
+
+
+@njit(cache=True, nogil=True)
+def _solve_inverse_kinematics(origin, wrist_offset, tool_length, base, platform, tip, axis):
+    """Everything of the IK but its four arctangents, whose arguments go to `angles`.
+
+    Returns q (N x 5) with the extension filled in, actuators (N x 5) with the leg lengths
+    filled in, and angles (4 x 2 x N): (y, x) of a, b, w1, w2 (numpy's vectorised arctan2
+    is several times faster than a scalar one in the loop).
+    """
+    n = tip.shape[0]
+    q = np.empty((n, 5))
+    actuators = np.empty((n, 5))
+    angles = np.empty((4, 2, n))
+    for i in range(n):
+        norm = math.sqrt(axis[i, 0] ** 2 + axis[i, 1] ** 2 + axis[i, 2] ** 2)
+        tx, ty, tz = axis[i, 0] / norm, axis[i, 1] / norm, axis[i, 2] / norm
+        cx = tip[i, 0] - tool_length * tx - origin[0]
+        cy = tip[i, 1] - tool_length * ty - origin[1]
+        cz = tip[i, 2] - tool_length * tz - origin[2]
+        r = math.sqrt(cx * cx + cy * cy + cz * cz)
+        # The central leg along n = c / r: a = atan2(n_y, -n_z), b = atan2(n_x, rho) with
+        # rho = hypot(n_y, n_z); their sines and cosines follow without trigonometry.
+        nx, ny, nz = cx / r, cy / r, cz / r
+        rho = math.sqrt(ny * ny + nz * nz)
+        sa, ca = (ny / rho, -nz / rho) if rho > 0.0 else (0.0, 1.0)
+        sb, cb = nx, rho
+        # The axis in the leg frame: w2 = atan2(ax, hypot(ay, az)), w1 = atan2(-ay, az).
+        ax = cb * tx - sa * sb * ty + ca * sb * tz
+        ay = -ca * ty - sa * tz
+        az = sb * tx + sa * cb * ty - ca * cb * tz
+        angles[0, 0, i], angles[0, 1, i] = ny, -nz
+        angles[1, 0, i], angles[1, 1, i] = nx, rho
+        angles[2, 0, i], angles[2, 1, i] = -ay, az
+        angles[3, 0, i], angles[3, 1, i] = ax, math.sqrt(ay * ay + az * az)
+        p = r - wrist_offset
+        q[i, 2] = p
+        _leg_lengths(origin, base, platform, sa, ca, sb, cb, p, actuators, i)
+    return q, actuators, angles
+
+
+def solve_inverse_kinematics(origin, wrist_offset, tool_length, base, platform, tip, axis):
+    """Joints q (N x 5) and actuators (N x 5) of tool poses (tip N x 3 [m], axis N x 3).
+
+    The axes are normalised here (the caller has checked that they are close to unit).
+    """
+    q, actuators, angles = _solve_inverse_kinematics(
+        origin, wrist_offset, tool_length, base, platform, tip, axis
+    )
+    a, b, w1, w2 = np.arctan2(angles[:, 0], angles[:, 1])
+    q[:, 0], q[:, 1], q[:, 3], q[:, 4] = a, b, w1, w2
+    actuators[:, 3], actuators[:, 4] = w1, w2
+    return q, actuators
+
+
+@njit(cache=True, nogil=True)
+def compute_actuators(origin, base, platform, q):
+    """Actuator coordinates (N x 5: leg lengths [m], wrist angles [rad]) of joints q."""
+    n = q.shape[0]
+    actuators = np.empty((n, 5))
+    for i in range(n):
+        a, b = q[i, 0], q[i, 1]
+        _leg_lengths(
+            origin, base, platform, math.sin(a), math.cos(a), math.sin(b), math.cos(b),
+            q[i, 2], actuators, i,
+        )  # fmt: skip
+        actuators[i, 3], actuators[i, 4] = q[i, 3], q[i, 4]
+    return actuators
+
+
+@njit(cache=True, nogil=True)
+def compute_tool_from_joints(origin, wrist_offset, tool_length, q):
     """Tool tip (N x 3) [m], tool axis (N x 3) and tool rotation (N x 3 x 3) of joints q."""
-    x, y, z = compute_leg_frame(q[:, 0], q[:, 1])
-    s1, c1, s2, c2 = np.sin(q[:, 3]), np.cos(q[:, 3]), np.sin(q[:, 4]), np.cos(q[:, 4])
-    r_leg = np.stack([x, y, z], axis=-1)
-    # R_x(w1) R_y(w2), see the module docstring.
-    r_wrist = np.empty((q.shape[0], 3, 3))
-    r_wrist[:, 0] = np.stack([c2, np.zeros_like(c2), s2], axis=-1)
-    r_wrist[:, 1] = np.stack([s1 * s2, c1, -s1 * c2], axis=-1)
-    r_wrist[:, 2] = np.stack([-c1 * s2, s1, c1 * c2], axis=-1)
-    rotation = r_leg @ r_wrist
-    axis = rotation[:, :, 2]
-    tip = origin + (q[:, 2:3] + wrist_offset) * z + tool_length * axis
+    n = q.shape[0]
+    tip = np.empty((n, 3))
+    axis = np.empty((n, 3))
+    rotation = np.empty((n, 3, 3))
+    leg = np.empty((3, 3))
+    wrist = np.empty((3, 3))
+    for i in range(n):
+        sa, ca, sb, cb = math.sin(q[i, 0]), math.cos(q[i, 0]), math.sin(q[i, 1]), math.cos(q[i, 1])
+        s1, c1, s2, c2 = math.sin(q[i, 3]), math.cos(q[i, 3]), math.sin(q[i, 4]), math.cos(q[i, 4])
+        # R_leg: columns x, y, z; R_wrist = R_x(w1) R_y(w2).
+        leg[0, 0], leg[0, 1], leg[0, 2] = cb, 0.0, sb
+        leg[1, 0], leg[1, 1], leg[1, 2] = -sa * sb, -ca, sa * cb
+        leg[2, 0], leg[2, 1], leg[2, 2] = ca * sb, -sa, -ca * cb
+        wrist[0, 0], wrist[0, 1], wrist[0, 2] = c2, 0.0, s2
+        wrist[1, 0], wrist[1, 1], wrist[1, 2] = s1 * s2, c1, -s1 * c2
+        wrist[2, 0], wrist[2, 1], wrist[2, 2] = -c1 * s2, s1, c1 * c2
+        for r in range(3):
+            for c in range(3):
+                rotation[i, r, c] = (
+                    leg[r, 0] * wrist[0, c] + leg[r, 1] * wrist[1, c] + leg[r, 2] * wrist[2, c]
+                )
+        reach = q[i, 2] + wrist_offset
+        for r in range(3):
+            axis[i, r] = rotation[i, r, 2]
+            tip[i, r] = origin[r] + reach * leg[r, 2] + tool_length * rotation[i, r, 2]
     return tip, axis, rotation
 
 
-def compute_leg_vectors(
-    origin: FloatArray, base_anchors: FloatArray, platform_anchors: FloatArray, q: FloatArray
-) -> FloatArray:
-    """Vectors from base anchor to platform anchor, N x 3 legs x 3 [m]."""
-    x, y, z = compute_leg_frame(q[:, 0], q[:, 1])
-    depth = platform_anchors[None, :, 2] + q[:, 2:3]  # N x 3
-    return (
-        origin
-        + x[:, None, :] * platform_anchors[None, :, 0:1]
-        + y[:, None, :] * platform_anchors[None, :, 1:2]
-        + z[:, None, :] * depth[:, :, None]
-        - base_anchors[None, :, :]
-    )
+@njit(cache=True, nogil=True)
+def compute_tip_and_axis(origin, wrist_offset, tool_length, q):
+    """Tool tip (N x 3) [m] and tool axis (N x 3) of joints q, without the rotation."""
+    n = q.shape[0]
+    tip = np.empty((n, 3))
+    axis = np.empty((n, 3))
+    for i in range(n):
+        sa, ca, sb, cb = math.sin(q[i, 0]), math.cos(q[i, 0]), math.sin(q[i, 1]), math.cos(q[i, 1])
+        s1, c1, s2, c2 = math.sin(q[i, 3]), math.cos(q[i, 3]), math.sin(q[i, 4]), math.cos(q[i, 4])
+        # t = R_leg (sin w2, -sin w1 cos w2, cos w1 cos w2), columns x, y, z of R_leg.
+        u, v, w = s2, -s1 * c2, c1 * c2
+        axis[i, 0] = cb * u + sb * w
+        axis[i, 1] = -sa * sb * u - ca * v + sa * cb * w
+        axis[i, 2] = ca * sb * u - sa * v - ca * cb * w
+        reach = q[i, 2] + wrist_offset
+        tip[i, 0] = origin[0] + reach * sb + tool_length * axis[i, 0]
+        tip[i, 1] = origin[1] + reach * sa * cb + tool_length * axis[i, 1]
+        tip[i, 2] = origin[2] - reach * ca * cb + tool_length * axis[i, 2]
+    return tip, axis
 
 
-def compute_leg_jacobian(
-    origin: FloatArray, base_anchors: FloatArray, platform_anchors: FloatArray, q: FloatArray
-) -> tuple[FloatArray, FloatArray]:
+@njit(cache=True, nogil=True)
+def compute_leg_jacobian(origin, base, platform, q):
     """Leg lengths (N x 3) [m] and their derivatives d l / d(a, b, p) (N x 3 x 3)."""
-    a, b = q[:, 0], q[:, 1]
-    sa, ca, sb, cb = np.sin(a), np.cos(a), np.sin(b), np.cos(b)
-    zero = np.zeros_like(a)
-    dx_da = np.stack([zero, -ca * sb, -sa * sb], axis=-1)
-    dx_db = np.stack([-sb, -sa * cb, ca * cb], axis=-1)
-    dy_da = np.stack([zero, sa, -ca], axis=-1)
-    dz_da = np.stack([zero, ca * cb, sa * cb], axis=-1)
-    dz_db = np.stack([cb, -sa * sb, ca * sb], axis=-1)
-    _, _, z = compute_leg_frame(a, b)
-    vectors = compute_leg_vectors(origin, base_anchors, platform_anchors, q)
-    lengths = np.sqrt(np.einsum("nik,nik->ni", vectors, vectors))
-    px = platform_anchors[None, :, 0:1]
-    py = platform_anchors[None, :, 1:2]
-    depth = (platform_anchors[None, :, 2] + q[:, 2:3])[:, :, None]
-    dX_da = dx_da[:, None] * px + dy_da[:, None] * py + dz_da[:, None] * depth
-    dX_db = dx_db[:, None] * px + dz_db[:, None] * depth
-    dX_dp = np.broadcast_to(z[:, None, :], vectors.shape)
-    unit = vectors / lengths[:, :, None]
-    jacobian = np.stack(
-        [
-            np.einsum("nik,nik->ni", unit, dX_da),
-            np.einsum("nik,nik->ni", unit, dX_db),
-            np.einsum("nik,nik->ni", unit, dX_dp),
-        ],
-        axis=-1,
+    n = q.shape[0]
+    lengths = np.empty((n, 3))
+    jac = np.empty((n, 3, 3))
+    for i in range(n):
+        _leg_jacobian_one(origin, base, platform, q[i, 0], q[i, 1], q[i, 2], lengths[i], jac[i])
+    return lengths, jac
+
+
+@njit(cache=True, nogil=True)
+def solve_joints_from_actuators(origin, base, platform, lengths, guess, tolerance, iterations):
+    """Newton on the leg equations: (a, b, p) (N x 3), final residual (N) [m], status (N).
+
+    Status per pose: FK_CONVERGED, FK_NOT_CONVERGED (residual above tolerance after
+    `iterations` steps) or FK_SINGULAR (a leg Jacobian with zero determinant).
+    """
+    n = lengths.shape[0]
+    x = guess.copy()
+    residual = np.full(n, np.inf)
+    status = np.full(n, FK_NOT_CONVERGED, dtype=np.int8)
+    current = np.empty(3)
+    jac = np.empty((3, 3))
+    r = np.empty(3)
+    for i in range(n):
+        for _ in range(iterations):
+            _leg_jacobian_one(origin, base, platform, x[i, 0], x[i, 1], x[i, 2], current, jac)
+            worst = 0.0
+            for k in range(3):
+                r[k] = current[k] - lengths[i, k]
+                worst = max(worst, abs(r[k]))
+            residual[i] = worst
+            if worst <= tolerance:
+                status[i] = FK_CONVERGED
+                break
+            # Cramer's rule on the 3 x 3 system jac dx = r.
+            c00 = jac[1, 1] * jac[2, 2] - jac[1, 2] * jac[2, 1]
+            c01 = jac[1, 2] * jac[2, 0] - jac[1, 0] * jac[2, 2]
+            c02 = jac[1, 0] * jac[2, 1] - jac[1, 1] * jac[2, 0]
+            det = jac[0, 0] * c00 + jac[0, 1] * c01 + jac[0, 2] * c02
+            if det == 0.0 or not math.isfinite(det):
+                status[i] = FK_SINGULAR
+                break
+            c10 = jac[0, 2] * jac[2, 1] - jac[0, 1] * jac[2, 2]
+            c11 = jac[0, 0] * jac[2, 2] - jac[0, 2] * jac[2, 0]
+            c12 = jac[0, 1] * jac[2, 0] - jac[0, 0] * jac[2, 1]
+            c20 = jac[0, 1] * jac[1, 2] - jac[0, 2] * jac[1, 1]
+            c21 = jac[0, 2] * jac[1, 0] - jac[0, 0] * jac[1, 2]
+            c22 = jac[0, 0] * jac[1, 1] - jac[0, 1] * jac[1, 0]
+            x[i, 0] -= (c00 * r[0] + c10 * r[1] + c20 * r[2]) / det
+            x[i, 1] -= (c01 * r[0] + c11 * r[1] + c21 * r[2]) / det
+            x[i, 2] -= (c02 * r[0] + c12 * r[1] + c22 * r[2]) / det
+    return x, residual, status
+
+
+@njit(cache=True, nogil=True)
+def _symmetric_eigenvalue_extremes(g):
+    """Smallest and largest eigenvalue of a symmetric 3 x 3 matrix (Smith's closed form)."""
+    off = g[0, 1] ** 2 + g[0, 2] ** 2 + g[1, 2] ** 2
+    mean = (g[0, 0] + g[1, 1] + g[2, 2]) / 3.0
+    spread = (g[0, 0] - mean) ** 2 + (g[1, 1] - mean) ** 2 + (g[2, 2] - mean) ** 2 + 2.0 * off
+    scale = math.sqrt(spread / 6.0)
+    if scale == 0.0:
+        return mean, mean
+    b00, b11, b22 = (g[0, 0] - mean) / scale, (g[1, 1] - mean) / scale, (g[2, 2] - mean) / scale
+    b01, b02, b12 = g[0, 1] / scale, g[0, 2] / scale, g[1, 2] / scale
+    det = (
+        b00 * (b11 * b22 - b12 * b12)
+        - b01 * (b01 * b22 - b12 * b02)
+        + b02 * (b01 * b12 - b11 * b02)
     )
-    return lengths, jacobian
+    phi = math.acos(min(max(0.5 * det, -1.0), 1.0)) / 3.0
+    largest = mean + 2.0 * scale * math.cos(phi)
+    smallest = mean + 2.0 * scale * math.cos(phi + 2.0 * math.pi / 3.0)
+    return smallest, largest
+
+
+@njit(cache=True, nogil=True)
+def compute_singularity_measure(origin, base, platform, wrist_offset, q):
+    """min(inverse condition of d l / d(wrist centre), |cos w2|) per pose (N)."""
+    n = q.shape[0]
+    measure = np.empty(n)
+    lengths = np.empty(3)
+    dl_dq = np.empty((3, 3))
+    dc_dq = np.empty((3, 3))
+    inverse = np.empty((3, 3))
+    m = np.empty((3, 3))
+    gram = np.empty((3, 3))
+    for i in range(n):
+        a, b, p = q[i, 0], q[i, 1], q[i, 2]
+        _leg_jacobian_one(origin, base, platform, a, b, p, lengths, dl_dq)
+        sa, ca, sb, cb = math.sin(a), math.cos(a), math.sin(b), math.cos(b)
+        reach = p + wrist_offset
+        # Columns: d c / da = reach dz/da, d c / db = reach dz/db, d c / dp = z.
+        dc_dq[0, 0], dc_dq[1, 0], dc_dq[2, 0] = 0.0, reach * ca * cb, reach * sa * cb
+        dc_dq[0, 1], dc_dq[1, 1], dc_dq[2, 1] = reach * cb, -reach * sa * sb, reach * ca * sb
+        dc_dq[0, 2], dc_dq[1, 2], dc_dq[2, 2] = sb, sa * cb, -ca * cb
+        det = (
+            dc_dq[0, 0] * (dc_dq[1, 1] * dc_dq[2, 2] - dc_dq[1, 2] * dc_dq[2, 1])
+            - dc_dq[0, 1] * (dc_dq[1, 0] * dc_dq[2, 2] - dc_dq[1, 2] * dc_dq[2, 0])
+            + dc_dq[0, 2] * (dc_dq[1, 0] * dc_dq[2, 1] - dc_dq[1, 1] * dc_dq[2, 0])
+        )
+        for r in range(3):
+            for c in range(3):
+                r1, r2 = (c + 1) % 3, (c + 2) % 3
+                c1, c2 = (r + 1) % 3, (r + 2) % 3
+                inverse[r, c] = (
+                    dc_dq[r1, c1] * dc_dq[r2, c2] - dc_dq[r1, c2] * dc_dq[r2, c1]
+                ) / det
+        for r in range(3):
+            for c in range(3):
+                m[r, c] = (
+                    dl_dq[r, 0] * inverse[0, c]
+                    + dl_dq[r, 1] * inverse[1, c]
+                    + (dl_dq[r, 2] * inverse[2, c])
+                )
+        for r in range(3):
+            for c in range(3):
+                gram[r, c] = m[0, r] * m[0, c] + m[1, r] * m[1, c] + m[2, r] * m[2, c]
+        smallest, largest = _symmetric_eigenvalue_extremes(gram)
+        parallel = math.sqrt(max(smallest, 0.0) / largest)
+        measure[i] = min(parallel, abs(math.cos(q[i, 4])))
+    return measure
+
+
+@njit(cache=True, nogil=True)
+def compute_limit_extremes(q, actuators):
+    """Smallest and largest value (7 each) of every position-type limit over the poses."""
+    low = np.full(7, np.inf)
+    high = np.full(7, -np.inf)
+    value = np.empty(7)
+    for i in range(q.shape[0]):
+        value[0] = math.acos(min(max(math.cos(q[i, 0]) * math.cos(q[i, 1]), -1.0), 1.0))
+        value[1] = q[i, 2]
+        for k in range(5):
+            value[2 + k] = actuators[i, k]
+        for k in range(7):
+            # A NaN fails both comparisons: make it show as out of range on both sides.
+            if not (value[k] >= low[k]):
+                low[k] = value[k] if value[k] == value[k] else -np.inf
+            if not (value[k] <= high[k]):
+                high[k] = value[k] if value[k] == value[k] else np.inf
+    return low, high
+
+
+@njit(cache=True, nogil=True)
+def compute_limit_values(q, actuators):
+    """Position-type limit values (N x 7): tilt [rad], extension [m], legs [m], wrist [rad]."""
+    n = q.shape[0]
+    values = np.empty((n, 7))
+    for i in range(n):
+        values[i, 0] = math.acos(min(max(math.cos(q[i, 0]) * math.cos(q[i, 1]), -1.0), 1.0))
+        values[i, 1] = q[i, 2]
+        for k in range(5):
+            values[i, 2 + k] = actuators[i, k]
+    return values

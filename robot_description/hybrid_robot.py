@@ -46,14 +46,13 @@ class ToolPose(NamedTuple):
 
 
 def _as_rows(name: str, values: ArrayLike, width: int) -> FloatArray:
-    array = np.asarray(values, dtype=float)
+    array = np.ascontiguousarray(values, dtype=float)
     if array.ndim == 1:
         array = array[None, :]
     if array.ndim != 2 or array.shape[1] != width:
         raise ValueError(f"{name} must have shape (N, {width}) or ({width},), got {array.shape}")
-    bad = ~np.all(np.isfinite(array), axis=1)
-    if np.any(bad):
-        i = int(np.argmax(bad))
+    if not np.isfinite(array).all():
+        i = int(np.argmax(~np.all(np.isfinite(array), axis=1)))
         raise ValueError(f"{name}[{i}] = {array[i].tolist()} is not finite")
     return array
 
@@ -86,7 +85,9 @@ class HybridRobot:
         self.leg_base_frame_ids = [self._frame_id(f"leg{i}_base") for i in (1, 2, 3)]
         self.leg_platform_frame_ids = [self._frame_id(f"leg{i}_platform") for i in (1, 2, 3)]
         g = geometry
-        self._origin = g.central_u_position_m
+        self._origin = np.ascontiguousarray(g.central_u_position_m, dtype=float)
+        self._base = np.ascontiguousarray(g.base_anchors_m, dtype=float)
+        self._platform = np.ascontiguousarray(g.platform_anchors_m, dtype=float)
         self.joint_lower = np.array(
             [
                 -g.tilt_limit_rad,
@@ -137,10 +138,10 @@ class HybridRobot:
                 f"tool_axis[{i}] = {axis[i].tolist()} has norm {norm[i]:.9g}, expected 1 "
                 f"within {AXIS_NORM_TOLERANCE}"
             )
-        axis = axis / norm[:, None]
         g = self.geometry
-        q = kin.compute_joints_from_pose(self._origin, g.wrist_offset_m, g.tool_length_m, tip, axis)
-        actuators = self.compute_actuators(q)
+        q, actuators = kin.solve_inverse_kinematics(
+            self._origin, g.wrist_offset_m, g.tool_length_m, self._base, self._platform, tip, axis
+        )
         if check_limits:
             self._raise_if_unreachable(q, actuators, tip, axis)
         return JointSolution(q, actuators)
@@ -176,12 +177,7 @@ class HybridRobot:
     # ---- forward kinematics -------------------------------------------------------------
     def compute_actuators(self, q: ArrayLike) -> FloatArray:
         """Actuator coordinates a (N x 5: leg lengths [m], wrist angles [rad]) of joints q."""
-        q = _as_rows("q", q, 5)
-        vectors = kin.compute_leg_vectors(
-            self._origin, self.geometry.base_anchors_m, self.geometry.platform_anchors_m, q
-        )
-        lengths = np.sqrt(np.einsum("nik,nik->ni", vectors, vectors))
-        return np.concatenate([lengths, q[:, 3:5]], axis=1)
+        return kin.compute_actuators(self._origin, self._base, self._platform, _as_rows("q", q, 5))
 
     def compute_tool_pose(self, q: ArrayLike) -> ToolPose:
         """Closed-form forward kinematics of joints q (N x 5), vectorised."""
@@ -249,22 +245,22 @@ class HybridRobot:
             qp = _as_rows("q_guess", q_guess, 5)[:, :3].copy()
             if qp.shape[0] == 1 and a.shape[0] > 1:
                 qp = np.repeat(qp, a.shape[0], axis=0)
-        residual = np.full(a.shape[0], np.inf)
-        for _ in range(max_iterations):
-            current, jacobian = kin.compute_leg_jacobian(
-                self._origin, g.base_anchors_m, g.platform_anchors_m, qp
+        qp, residual, status = kin.solve_joints_from_actuators(
+            self._origin,
+            self._base,
+            self._platform,
+            np.ascontiguousarray(lengths),
+            np.ascontiguousarray(qp),
+            tolerance_m,
+            max_iterations,
+        )
+        if np.any(status == kin.FK_SINGULAR):
+            i = int(np.argmax(status == kin.FK_SINGULAR))
+            raise ForwardKinematicsError(
+                f"forward kinematics from actuators: singular leg Jacobian at pose {i} "
+                f"(legs {a[i, :3].tolist()} m)"
             )
-            r = current - lengths
-            residual = np.max(np.abs(r), axis=1)
-            if np.all(residual <= tolerance_m):
-                break
-            try:
-                qp -= np.linalg.solve(jacobian, r[:, :, None])[:, :, 0]
-            except np.linalg.LinAlgError as exc:
-                raise ForwardKinematicsError(
-                    "forward kinematics from actuators: singular leg Jacobian"
-                ) from exc
-        bad = ~(residual <= tolerance_m)
+        bad = status != kin.FK_CONVERGED
         if np.any(bad):
             i = int(np.argmax(bad))
             raise ForwardKinematicsError(
@@ -279,6 +275,14 @@ class HybridRobot:
     ) -> ToolPose:
         """Tool pose of actuator coordinates a (N x 5), via `compute_joints_from_actuators`."""
         return self.compute_tool_pose(self.compute_joints_from_actuators(actuators, q_guess))
+
+    def compute_tip_and_axis_from_actuators(
+        self, actuators: ArrayLike, q_guess: ArrayLike | None = None
+    ) -> tuple[FloatArray, FloatArray]:
+        """Tool tip (N x 3) [m] and axis (N x 3) of actuators a, without the rotation."""
+        q = self.compute_joints_from_actuators(actuators, q_guess)
+        g = self.geometry
+        return kin.compute_tip_and_axis(self._origin, g.wrist_offset_m, g.tool_length_m, q)
 
     # ---- Jacobians ----------------------------------------------------------------------
     def compute_tool_jacobian(self, q: ArrayLike) -> FloatArray:
@@ -304,8 +308,7 @@ class HybridRobot:
     def compute_actuator_jacobian(self, q: ArrayLike) -> FloatArray:
         """da/dq (N x 5 x 5): leg rows from the closed form, wrist rows the identity."""
         q = _as_rows("q", q, 5)
-        g = self.geometry
-        _, legs = kin.compute_leg_jacobian(self._origin, g.base_anchors_m, g.platform_anchors_m, q)
+        _, legs = kin.compute_leg_jacobian(self._origin, self._base, self._platform, q)
         jac = np.zeros((q.shape[0], 5, 5))
         jac[:, :3, :3] = legs
         jac[:, 3, 3] = 1.0
@@ -320,19 +323,9 @@ class HybridRobot:
         wrist's axes align.
         """
         q = _as_rows("q", q, 5)
-        g = self.geometry
-        _, dl_dq = kin.compute_leg_jacobian(self._origin, g.base_anchors_m, g.platform_anchors_m, q)
-        a, b = q[:, 0], q[:, 1]
-        sa, ca, sb, cb = np.sin(a), np.cos(a), np.sin(b), np.cos(b)
-        reach = (q[:, 2] + g.wrist_offset_m)[:, None]
-        _, _, z = kin.compute_leg_frame(a, b)
-        dz_da = np.stack([np.zeros_like(a), ca * cb, sa * cb], axis=-1)
-        dz_db = np.stack([cb, -sa * sb, ca * sb], axis=-1)
-        dc_dq = np.stack([reach * dz_da, reach * dz_db, z], axis=-1)
-        dl_dc = dl_dq @ np.linalg.inv(dc_dq)
-        singular_values = np.linalg.svd(dl_dc, compute_uv=False)
-        parallel = singular_values[:, -1] / singular_values[:, 0]
-        return np.minimum(parallel, np.abs(np.cos(q[:, 4])))
+        return kin.compute_singularity_measure(
+            self._origin, self._base, self._platform, self.geometry.wrist_offset_m, q
+        )
 
     # ---- limits -------------------------------------------------------------------------
     @property
@@ -366,8 +359,7 @@ class HybridRobot:
         return np.concatenate([[g.tilt_limit_rad, g.extension_range_m[1]], g.actuator_upper])
 
     def _limit_values(self, q: FloatArray, actuators: FloatArray) -> FloatArray:
-        tilt = np.arccos(np.clip(np.cos(q[:, 0]) * np.cos(q[:, 1]), -1.0, 1.0))
-        return np.column_stack([tilt, q[:, 2], actuators])
+        return kin.compute_limit_values(q, actuators)
 
     def find_limit_violations(
         self, q: ArrayLike, actuators: ArrayLike | None = None
@@ -375,6 +367,9 @@ class HybridRobot:
         """Every position-type limit that some of the N samples break (worst sample each)."""
         q = _as_rows("q", q, 5)
         a = self.compute_actuators(q) if actuators is None else _as_rows("actuators", actuators, 5)
+        low, high = kin.compute_limit_extremes(q, a)
+        if np.all(low >= self.limit_lower) and np.all(high <= self.limit_upper):
+            return []  # one pass without temporaries; the details only when something fails
         return find_range_violations(
             self._limit_values(q, a),
             self.limit_lower,
@@ -389,5 +384,6 @@ class HybridRobot:
         """How much of each position-type range the samples use (1.0 = at a bound)."""
         q = _as_rows("q", q, 5)
         a = self.compute_actuators(q) if actuators is None else _as_rows("actuators", actuators, 5)
-        usage = compute_range_usage(self._limit_values(q, a), self.limit_lower, self.limit_upper)
+        low, high = kin.compute_limit_extremes(q, a)
+        usage = compute_range_usage(np.stack([low, high]), self.limit_lower, self.limit_upper)
         return dict(zip(self.limit_names, usage.tolist(), strict=True))

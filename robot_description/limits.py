@@ -71,13 +71,15 @@ def find_range_violations(
     lo = np.broadcast_to(np.asarray(lower, dtype=float), v.shape[1:])
     hi = np.broadcast_to(np.asarray(upper, dtype=float), v.shape[1:])
     tol = np.broadcast_to(np.asarray(tolerance, dtype=float), v.shape[1:])
-    excess = np.maximum(v - hi, lo - v)
+    # Column extremes first (two passes over the samples): only a column that leaves its
+    # range needs the per-sample excess.
+    worst_excess = np.maximum(
+        np.max(v, axis=0, initial=-np.inf) - hi, lo - np.min(v, axis=0, initial=np.inf)
+    )
     violations = []
-    for j in range(v.shape[1]):
-        bad = excess[:, j] > tol[j]
-        if not np.any(bad):
-            continue
-        worst = int(np.argmax(excess[:, j]))
+    for j in np.flatnonzero(worst_excess > tol):
+        excess = np.maximum(v[:, j] - hi[j], lo[j] - v[:, j])
+        worst = int(np.argmax(excess))
         violations.append(
             LimitViolation(
                 limit=names[j],
@@ -85,9 +87,9 @@ def find_range_violations(
                 value=float(v[worst, j]),
                 lower=float(lo[j]),
                 upper=float(hi[j]),
-                excess=float(excess[worst, j]),
+                excess=float(excess[worst]),
                 unit=units[j],
-                first_index=int(np.argmax(bad)),
+                first_index=int(np.argmax(excess > tol[j])),
             )
         )
     return violations
@@ -106,4 +108,4 @@ def compute_range_usage(values: ArrayLike, lower: ArrayLike, upper: ArrayLike) -
     hi = np.asarray(upper, dtype=float)
     mid = 0.5 * (lo + hi)
     half = 0.5 * (hi - lo)
-    return np.max(np.abs(v - mid) / half, axis=0)
+    return np.maximum(np.max(v, axis=0) - mid, mid - np.min(v, axis=0)) / half

@@ -151,8 +151,7 @@ def test_bad_planner_limits(kwargs: dict, pattern: str) -> None:
 def test_backend_failures_are_wrapped() -> None:
     with pytest.raises(TimeParameterizationError, match="toppra"):
         compute_time_law(
-            lambda s: np.column_stack([s, s]),
-            1.0,
+            lambda s, order: np.column_stack([s, s]) if order == 0 else np.ones((s.size, 2)),
             np.linspace(0.0, 1.0, 11),
             np.array([0.0, 1.0]),  # a zero speed limit: toppra rejects it
             np.array([1.0, 1.0]),

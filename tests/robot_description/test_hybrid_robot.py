@@ -92,6 +92,10 @@ def test_closed_form_fk_matches_pinocchio() -> None:
     pinocchio = ROBOT.compute_forward_kinematics(q)
     np.testing.assert_allclose(closed.tip_position_m, pinocchio.tip_position_m, atol=1e-12)
     np.testing.assert_allclose(closed.rotation, pinocchio.rotation, atol=1e-12)
+    # The verification's short cut (no rotation) gives the same tip and axis.
+    tip, axis = ROBOT.compute_tip_and_axis_from_actuators(ROBOT.compute_actuators(q), q)
+    np.testing.assert_allclose(tip, pinocchio.tip_position_m, atol=1e-12)
+    np.testing.assert_allclose(axis, pinocchio.tool_axis, atol=1e-12)
 
 
 def _random_q(n: int, seed: int) -> np.ndarray:
@@ -147,6 +151,36 @@ def test_singularity_measure_of_the_parallel_part_drops_as_it_flattens() -> None
     )
     assert np.all(np.diff(measures) < 0)
     assert measures[-1] < 0.05
+
+
+def test_singularity_measure_matches_an_svd_of_numerical_jacobians() -> None:
+    # Reference: d l / d q (checked above against differences) times the inverse of the
+    # wrist centre's d c / d q by central differences, its singular values by LAPACK.
+    rng = np.random.default_rng(7)
+    q = np.column_stack(
+        [
+            rng.uniform(-0.2, 0.2, 20),
+            rng.uniform(-0.2, 0.2, 20),
+            rng.uniform(0.6, 1.0, 20),
+            rng.uniform(-0.5, 0.5, 20),
+            rng.uniform(-1.2, 1.2, 20),
+        ]
+    )
+    g = ROBOT.geometry
+
+    def centre(x: np.ndarray) -> np.ndarray:
+        pose = ROBOT.compute_tool_pose(x)
+        return pose.tip_position_m - g.tool_length_m * pose.tool_axis
+
+    dl_dq = ROBOT.compute_actuator_jacobian(q)[:, :3, :3]
+    dc_dq = np.empty((q.shape[0], 3, 3))
+    for j in range(3):
+        dq = np.zeros(5)
+        dq[j] = FD_STEP
+        dc_dq[:, :, j] = (centre(q + dq) - centre(q - dq)) / (2 * FD_STEP)
+    sv = np.linalg.svd(dl_dq @ np.linalg.inv(dc_dq), compute_uv=False)
+    expected = np.minimum(sv[:, -1] / sv[:, 0], np.abs(np.cos(q[:, 4])))
+    np.testing.assert_allclose(ROBOT.compute_singularity_measure(q), expected, atol=1e-7)
 
 
 # ---- bad input -------------------------------------------------------------------------

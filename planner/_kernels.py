@@ -1,0 +1,90 @@
+"""numba kernels of the planner: one pass over the servo samples, no N x 5 temporaries.
+
+At 1 kHz and 20 mm/s a metre of path is 50 000 samples; what numpy would do here in a few
+whole-array steps costs more in fresh temporaries than in arithmetic. All kernels live in this
+file (numba's on-disk cache only notices changes to a kernel's own file).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True, nogil=True)
+def compute_rates(nodes, d1_table, d2_table, s, sd, sdd):
+    """Actuator velocities and accelerations (N x 5) along a time law s(t).
+
+    Between `nodes` (increasing, >= 2) da/ds is the cubic Hermite of the tables (M x 5) of
+    da/ds and d2a/ds2, d2a/ds2 is linear; velocity = a' sd, acceleration = a'' sd^2 + a' sdd.
+    Any order of s works; non-decreasing s (a time line) is one pass over the nodes.
+    """
+    n, m = s.size, nodes.size
+    dof = d1_table.shape[1]
+    velocity = np.empty((n, dof))
+    acceleration = np.empty((n, dof))
+    j = 0
+    for i in range(n):
+        while j < m - 2 and s[i] >= nodes[j + 1]:
+            j += 1
+        while j > 0 and s[i] < nodes[j]:
+            j -= 1
+        step = nodes[j + 1] - nodes[j]
+        w = (s[i] - nodes[j]) / step
+        # a' by cubic Hermite (its slopes a'' are in the table), a'' linear.
+        h00 = (1.0 + 2.0 * w) * (1.0 - w) ** 2
+        h10 = w * (1.0 - w) ** 2 * step
+        h01 = w * w * (3.0 - 2.0 * w)
+        h11 = w * w * (w - 1.0) * step
+        for k in range(dof):
+            d1 = (
+                h00 * d1_table[j, k]
+                + h10 * d2_table[j, k]
+                + h01 * d1_table[j + 1, k]
+                + h11 * d2_table[j + 1, k]
+            )
+            d2 = d2_table[j, k] + w * (d2_table[j + 1, k] - d2_table[j, k])
+            velocity[i, k] = d1 * sd[i]
+            acceleration[i, k] = d2 * sd[i] * sd[i] + d1 * sdd[i]
+    return velocity, acceleration
+
+
+@njit(cache=True, nogil=True)
+def compute_column_peaks(values):
+    """Largest |value| per column (k) and the row where it occurs (k)."""
+    n, k = values.shape
+    peak = np.zeros(k)
+    row = np.zeros(k, dtype=np.int64)
+    for i in range(n):
+        for j in range(k):
+            v = abs(values[i, j])
+            # Larger, or NaN; a NaN peak stays (it must not pass a check).
+            if peak[j] == peak[j] and not (v <= peak[j]):
+                peak[j] = v
+                row[j] = i
+    return peak, row
+
+
+@njit(cache=True, nogil=True)
+def compute_pose_errors(tip, axis, planned_tip, planned_axis):
+    """Largest tip distance [m] and axis angle [rad] between two pose lists, with their rows."""
+    worst_tip, worst_axis = 0.0, 0.0
+    tip_row, axis_row = 0, 0
+    for i in range(tip.shape[0]):
+        dx = tip[i, 0] - planned_tip[i, 0]
+        dy = tip[i, 1] - planned_tip[i, 1]
+        dz = tip[i, 2] - planned_tip[i, 2]
+        distance = math.sqrt(dx * dx + dy * dy + dz * dz)
+        # The angle from the cross and dot products: accurate for tiny angles too.
+        ax, ay, az = axis[i, 0], axis[i, 1], axis[i, 2]
+        bx, by, bz = planned_axis[i, 0], planned_axis[i, 1], planned_axis[i, 2]
+        cx, cy, cz = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
+        angle = math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz), ax * bx + ay * by + az * bz)
+        # Larger, or NaN; a NaN stays the worst (it must not pass a check).
+        if worst_tip == worst_tip and not (distance <= worst_tip):
+            worst_tip, tip_row = distance, i
+        if worst_axis == worst_axis and not (angle <= worst_axis):
+            worst_axis, axis_row = angle, i
+    return worst_tip, tip_row, worst_axis, axis_row
