@@ -24,6 +24,12 @@ from robot_description import HybridRobot
 def main(passes: list[int]) -> None:
     robot = HybridRobot()
     print("planning benchmark: circle 150 mm - line - circle 100 mm on the plate, 20 mm/s, 1 kHz")
+    # The numba kernels compile once per machine (cached on disk) and load once per process:
+    # time that apart from the planning itself.
+    start = time.perf_counter()
+    plan_polishing(robot, ToolPath(build_circle_line_circle(CircleLineCircleParams()), FlatPlate()))
+    first = time.perf_counter() - start
+    print(f"  first plan in this process (kernels loaded or compiled): {first:.2f} s")
     rows = []
     for n in passes:
         start = time.perf_counter()

@@ -70,21 +70,33 @@ def compute_column_peaks(values):
 @njit(cache=True, nogil=True)
 def compute_pose_errors(tip, axis, planned_tip, planned_axis):
     """Largest tip distance [m] and axis angle [rad] between two pose lists, with their rows."""
-    worst_tip, worst_axis = 0.0, 0.0
+    worst_tip, worst_key = 0.0, 0.0
     tip_row, axis_row = 0, 0
     for i in range(tip.shape[0]):
         dx = tip[i, 0] - planned_tip[i, 0]
         dy = tip[i, 1] - planned_tip[i, 1]
         dz = tip[i, 2] - planned_tip[i, 2]
         distance = math.sqrt(dx * dx + dy * dy + dz * dz)
-        # The angle from the cross and dot products: accurate for tiny angles too.
+        # The angle grows with key = |a x b| for a . b > 0 and with 2 - |a x b| beyond 90 deg:
+        # the arctangent is only taken at the worst row.
         ax, ay, az = axis[i, 0], axis[i, 1], axis[i, 2]
         bx, by, bz = planned_axis[i, 0], planned_axis[i, 1], planned_axis[i, 2]
         cx, cy, cz = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
-        angle = math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz), ax * bx + ay * by + az * bz)
+        sine = math.sqrt(cx * cx + cy * cy + cz * cz)
+        key = sine if ax * bx + ay * by + az * bz > 0.0 else 2.0 - sine
         # Larger, or NaN; a NaN stays the worst (it must not pass a check).
         if worst_tip == worst_tip and not (distance <= worst_tip):
             worst_tip, tip_row = distance, i
-        if worst_axis == worst_axis and not (angle <= worst_axis):
-            worst_axis, axis_row = angle, i
+        if worst_key == worst_key and not (key <= worst_key):
+            worst_key, axis_row = key, i
+    worst_axis = 0.0
+    if tip.shape[0] > 0:
+        k = axis_row
+        ax, ay, az = axis[k, 0], axis[k, 1], axis[k, 2]
+        bx, by, bz = planned_axis[k, 0], planned_axis[k, 1], planned_axis[k, 2]
+        cx, cy, cz = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
+        # The angle from the cross and dot products: accurate for tiny angles too.
+        worst_axis = math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz), ax * bx + ay * by + az * bz)
+        if worst_key != worst_key:
+            worst_axis = np.nan
     return worst_tip, tip_row, worst_axis, axis_row

@@ -32,6 +32,10 @@ class Segment:
         """Points (N x 2) [m], unit tangents (N x 2), signed curvature (N) [1/m] at s [m]."""
         raise NotImplementedError
 
+    def points(self, s: FloatArray) -> FloatArray:
+        """Points (N x 2) [m] at s [m] (without tangents and curvature)."""
+        return self.evaluate(s)[0]
+
     def trimmed(self, start: float, end: float) -> Segment:
         """The part of the segment between arc lengths start and end [m]."""
         raise NotImplementedError
@@ -54,6 +58,10 @@ class Line(Segment):
         t = (p1 - p0) / self.length
         points = p0 + s[:, None] * t
         return points, np.broadcast_to(t, points.shape).copy(), np.zeros(s.shape)
+
+    def points(self, s: FloatArray) -> FloatArray:
+        p0, p1 = np.asarray(self.p0), np.asarray(self.p1)
+        return p0 + s[:, None] * ((p1 - p0) / self.length)
 
     def trimmed(self, start: float, end: float) -> Line:
         points, _, _ = self.evaluate(np.array([start, end]))
@@ -81,6 +89,13 @@ class Arc(Segment):
         points = np.asarray(self.centre) + self.radius * np.stack([c, d], axis=1)
         tangents = sign * np.stack([-d, c], axis=1)
         return points, tangents, np.full(s.shape, sign / self.radius)
+
+    def points(self, s: FloatArray) -> FloatArray:
+        phi = self.start_angle + math.copysign(1.0, self.sweep) * s / self.radius
+        points = np.empty((s.size, 2))
+        points[:, 0] = self.centre[0] + self.radius * np.cos(phi)
+        points[:, 1] = self.centre[1] + self.radius * np.sin(phi)
+        return points
 
     def trimmed(self, start: float, end: float) -> Arc:
         sign = math.copysign(1.0, self.sweep)
@@ -149,6 +164,9 @@ class Blend(Segment):
         curvature = (d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]) / speed**3
         return points, d1 / speed[:, None], curvature
 
+    def points(self, s: FloatArray) -> FloatArray:
+        return self._derivative(np.interp(s, self._s_table, self._u_table), 0)
+
     def trimmed(self, start: float, end: float) -> Segment:
         raise PathError("blends are not trimmed")
 
@@ -176,32 +194,42 @@ class PlanarPath:
         """Total arc length [m]."""
         return float(self.boundaries[-1])
 
-    def evaluate(self, s: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """Points, unit tangents, signed curvature at arc lengths s (may extend past the ends)."""
-        s = np.atleast_1d(np.asarray(s, dtype=float))
+    def _groups(self, s: FloatArray) -> list[tuple[int, slice | NDArray[np.intp]]]:
+        """The samples of each segment (a slice when s is sorted, else indices)."""
         index = np.clip(
             np.searchsorted(self.boundaries, s, side="right") - 1, 0, len(self.segments) - 1
         )
-        points, tangents, curvature = np.empty((s.size, 2)), np.empty((s.size, 2)), np.empty(s.size)
         if s.size > 1 and np.all(index[1:] >= index[:-1]):
             # Sorted by segment (a time line): each segment's samples are one slice.
             bounds = np.searchsorted(index, np.arange(len(self.segments) + 1))
-            groups = [
+            return [
                 (i, slice(bounds[i], bounds[i + 1]))
                 for i in range(len(self.segments))
                 if bounds[i + 1] > bounds[i]
             ]
-        else:
-            # Group the samples by segment in one sort (a mask per segment would cost
-            # samples x segments: quadratic for jobs of many passes).
-            order = np.argsort(index, kind="stable")
-            counts = np.bincount(index, minlength=len(self.segments))
-            ends = np.cumsum(counts)
-            groups = [(i, order[ends[i] - counts[i] : ends[i]]) for i in np.flatnonzero(counts)]
-        for i, take in groups:
+        # Group the samples by segment in one sort (a mask per segment would cost
+        # samples x segments: quadratic for jobs of many passes).
+        order = np.argsort(index, kind="stable")
+        counts = np.bincount(index, minlength=len(self.segments))
+        ends = np.cumsum(counts)
+        return [(i, order[ends[i] - counts[i] : ends[i]]) for i in np.flatnonzero(counts)]
+
+    def evaluate(self, s: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Points, unit tangents, signed curvature at arc lengths s (may extend past the ends)."""
+        s = np.atleast_1d(np.asarray(s, dtype=float))
+        points, tangents, curvature = np.empty((s.size, 2)), np.empty((s.size, 2)), np.empty(s.size)
+        for i, take in self._groups(s):
             p, t, k = self.segments[i].evaluate(s[take] - self.boundaries[i])
             points[take], tangents[take], curvature[take] = p, t, k
         return points, tangents, curvature
+
+    def points(self, s: ArrayLike) -> FloatArray:
+        """Points (N x 2) [m] at arc lengths s [m] (may extend past the ends)."""
+        s = np.atleast_1d(np.asarray(s, dtype=float))
+        points = np.empty((s.size, 2))
+        for i, take in self._groups(s):
+            points[take] = self.segments[i].points(s[take] - self.boundaries[i])
+        return points
 
     def segment_labels(self, s: ArrayLike) -> list[str]:
         """The label of the segment at each s."""

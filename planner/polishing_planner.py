@@ -19,7 +19,10 @@ returned.
 
 from __future__ import annotations
 
+import itertools
+import os
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -43,6 +46,11 @@ FloatArray = NDArray[np.float64]
 CHECK_STEP_M = 5e-4
 """Spacing of the reachability check along the path [m]."""
 MAX_TIGHTENINGS = 6
+CHUNK_SAMPLES = 1 << 15
+WORKERS = max(1, min(len(os.sched_getaffinity(0)), 8))
+"""Threads for the per-sample work (the cores this process may use)."""
+"""Servo samples per chunk of the per-sample work: the temporaries stay small and reused
+(fresh arrays of tens of MB cost more in page faults than the arithmetic on them)."""
 
 
 class UnreachablePathError(PathError):
@@ -115,16 +123,6 @@ def _polish_samples(
         "aa": acceleration,
         "path_speed": sd,
     }
-
-
-def _take_samples(
-    samples: dict[str, FloatArray], t: FloatArray, dt: float
-) -> dict[str, FloatArray]:
-    """The precomputed samples at local times t (whole multiples of dt)."""
-    index = np.clip(np.round(t / dt).astype(int), 0, samples["s"].size - 1)
-    if index.size and np.array_equal(index, np.arange(index[0], index[0] + index.size)):
-        return {key: value[index[0] : index[0] + index.size] for key, value in samples.items()}
-    return {key: value[index] for key, value in samples.items()}
 
 
 def _straight_move(
@@ -216,31 +214,72 @@ def _transfer(
     return _Piece("transfer", motion.duration_s, sample)
 
 
-def _assemble(pieces: list[tuple[_Piece, int, float]], dt: float) -> dict[str, FloatArray]:
-    """Sample the pieces on one uniform clock; the last rest pose is held to the next tick."""
-    # Every piece lasts a whole number of servo periods (the rest pose at its end is held for
-    # the fraction): each then starts on a tick, so its samples fall at k dt of its own clock.
-    ticks = [int(np.ceil(p.duration / dt - 1e-9)) for p, _, _ in pieces]
+_COLUMNS = {
+    "s": (),
+    "tip": (3,),
+    "axis": (3,),
+    "q": (5,),
+    "a": (5,),
+    "av": (5,),
+    "aa": (5,),
+    "path_speed": (),
+}
+
+
+def _for_each_chunk(count: int, work: Any) -> list[Any]:
+    """`work(start, stop)` over [0, count) in chunks of `CHUNK_SAMPLES`, on every core.
+
+    The chunks are independent and the per-sample kernels release the GIL, so threads run
+    them side by side; results come back in chunk order (the outcome does not depend on the
+    number of threads).
+    """
+    bounds = [(a, min(a + CHUNK_SAMPLES, count)) for a in range(0, count, CHUNK_SAMPLES)]
+    if len(bounds) <= 1 or WORKERS <= 1:
+        return [work(a, b) for a, b in bounds]
+    with ThreadPoolExecutor(max_workers=WORKERS) as pool:
+        return list(pool.map(lambda ab: work(*ab), bounds))
+
+
+def _layout(durations: list[float], dt: float) -> tuple[list[slice], int]:
+    """Rows of each piece on one uniform clock, and the number of samples.
+
+    Every piece lasts a whole number of servo periods (the rest pose at its end is held for
+    the fraction): each then starts on a tick, so its samples fall at k dt of its own clock.
+    The last piece also gives the final sample.
+    """
+    ticks = [int(np.ceil(d / dt - 1e-9)) for d in durations]
     starts = np.concatenate([[0], np.cumsum(ticks)]).astype(int)
     n = int(starts[-1]) + 1
-    starts[-1] = n  # the last piece also gives the final sample
-    t = np.arange(n) * dt
-    columns: dict[str, FloatArray] = {}
-    for i, (piece, code, s_value) in enumerate(pieces):
-        rows = slice(int(starts[i]), int(starts[i + 1]))
-        count = rows.stop - rows.start
-        if count <= 0:
-            continue
-        values = piece.sample(np.arange(count) * dt)
-        values.setdefault("s", np.full(count, s_value))
-        values.setdefault("path_speed", np.zeros(count))
-        values["segment"] = np.full(count, code, dtype=np.int8)
-        for key, value in values.items():
-            if key not in columns:
-                columns[key] = np.zeros((n, *np.shape(value)[1:]), dtype=np.asarray(value).dtype)
-            columns[key][rows] = value
-    columns["t"] = t
+    starts[-1] = n
+    return [slice(int(a), int(b)) for a, b in itertools.pairwise(starts)], n
+
+
+def _allocate(n: int) -> dict[str, FloatArray]:
+    columns = {key: np.zeros((n, *shape)) for key, shape in _COLUMNS.items()}
+    columns["segment"] = np.zeros(n, dtype=np.int8)
     return columns
+
+
+def _fill(
+    columns: dict[str, FloatArray],
+    rows: slice,
+    code: int,
+    s_value: float,
+    sample: Any,
+    dt: float,
+) -> None:
+    """Write `sample(local times)` into `columns[rows]`, `CHUNK_SAMPLES` at a time."""
+    columns["segment"][rows] = code
+
+    def work(first: int, last: int) -> None:
+        values = sample(np.arange(first, last) * dt)
+        out = slice(rows.start + first, rows.start + last)
+        columns["s"][out] = values.get("s", s_value)
+        columns["path_speed"][out] = values.get("path_speed", 0.0)
+        for key in ("tip", "axis", "q", "a", "av", "aa"):
+            columns[key][out] = values[key]
+
+    _for_each_chunk(rows.stop - rows.start, work)
 
 
 def _peak_ratios(
@@ -281,6 +320,26 @@ def plan_polishing(
     vlim_full = g.actuator_velocity_limit * limits.velocity_scale
     alim_full = g.actuator_acceleration_limit * limits.acceleration_scale
     grid = _grid(length, limits)
+
+    # The moves before and after polishing do not depend on its time law.
+    start_pose = path.evaluate(np.array([0.0]))
+    end_pose = path.evaluate(np.array([length]))
+    p0, n0 = start_pose.tip_position_m[0], -start_pose.tool_axis[0]
+    p1, n1 = end_pose.tip_position_m[0], -end_pose.tool_axis[0]
+    home = robot.compute_inverse_kinematics(
+        np.array(limits.home_tip_position_m), np.array(limits.home_tool_axis)
+    )
+    above_start = robot.compute_inverse_kinematics(p0 + limits.clearance_m * n0, -n0)
+    above_end = robot.compute_inverse_kinematics(p1 + limits.clearance_m * n1, -n1)
+    before = [
+        (_transfer(robot, home.actuators[0], above_start.actuators[0], limits, home.q[0]), 0, 0.0),
+        (_straight_move(robot, p0, n0, limits.clearance_m, 0.0, limits), 0, 0.0),
+    ]
+    after = [
+        (_straight_move(robot, p1, n1, 0.0, limits.clearance_m, limits), 2, length),
+        (_transfer(robot, above_end.actuators[0], home.actuators[0], limits, home.q[0]), 2, length),
+    ]
+
     v_factor, a_factor = np.ones(5), np.ones(5)
     tightenings = 0
     while True:
@@ -292,10 +351,21 @@ def plan_polishing(
             limits.feed_m_s,
             feed_cap,
         )
-        # The samples the trajectory will hold (see `_assemble`): checked here, reused there.
-        t_polish = np.arange(int(np.ceil(law.duration_s / dt - 1e-9)) + 1) * dt
-        check = _polish_samples(actuator_path, law, t_polish)
-        v_ratio, a_ratio = _peak_ratios(check["av"], check["aa"], vlim_full, alim_full)
+        durations = [p.duration for p, _, _ in before] + [law.duration_s]
+        rows, n = _layout(durations + [p.duration for p, _, _ in after], dt)
+        columns = _allocate(n)
+        polish_rows = rows[len(before)]
+        _fill(
+            columns,
+            polish_rows,
+            SEGMENTS.index("polish"),
+            0.0,
+            lambda t, law=law: _polish_samples(actuator_path, law, t),
+            dt,
+        )
+        v_ratio, a_ratio = _peak_ratios(
+            columns["av"][polish_rows], columns["aa"][polish_rows], vlim_full, alim_full
+        )
         over_v = ~(v_ratio <= 1.0 + 0.5 * limits.limit_tolerance)
         over_a = ~(a_ratio <= 1.0 + 0.5 * limits.limit_tolerance)
         if not (np.any(over_v) or np.any(over_a)):
@@ -312,23 +382,12 @@ def plan_polishing(
     timings["time_parameterization"] = time.perf_counter() - clock
 
     clock = time.perf_counter()
-    start_pose = path.evaluate(np.array([0.0]))
-    end_pose = path.evaluate(np.array([length]))
-    p0, n0 = start_pose.tip_position_m[0], -start_pose.tool_axis[0]
-    p1, n1 = end_pose.tip_position_m[0], -end_pose.tool_axis[0]
-    home = robot.compute_inverse_kinematics(
-        np.array(limits.home_tip_position_m), np.array(limits.home_tool_axis)
-    )
-    above_start = robot.compute_inverse_kinematics(p0 + limits.clearance_m * n0, -n0)
-    above_end = robot.compute_inverse_kinematics(p1 + limits.clearance_m * n1, -n1)
-    pieces = [
-        (_transfer(robot, home.actuators[0], above_start.actuators[0], limits, home.q[0]), 0, 0.0),
-        (_straight_move(robot, p0, n0, limits.clearance_m, 0.0, limits), 0, 0.0),
-        (_Piece("polish", law.duration_s, lambda t: _take_samples(check, t, dt)), 1, 0.0),
-        (_straight_move(robot, p1, n1, 0.0, limits.clearance_m, limits), 2, length),
-        (_transfer(robot, above_end.actuators[0], home.actuators[0], limits, home.q[0]), 2, length),
-    ]
-    columns = _assemble(pieces, dt)
+    others = [*before, None, *after]
+    for piece_rows, entry in zip(rows, others, strict=True):
+        if entry is not None:
+            piece, code, s_value = entry
+            _fill(columns, piece_rows, code, s_value, piece.sample, dt)
+    columns["t"] = np.arange(n) * dt
     timings["sampling"] = time.perf_counter() - clock
 
     clock = time.perf_counter()
@@ -390,36 +449,54 @@ def verify_trajectory(
                 f"{trajectory.t_s[k]:.3f} s ({SEGMENTS[trajectory.segment[k]]}, "
                 f"s = {trajectory.s_m[k]:.4f} m)"
             )
-    violations = robot.find_limit_violations(trajectory.q, trajectory.actuators)
-    if violations:
-        v = violations[0]
+    if not (np.isfinite(trajectory.q).all() and np.isfinite(trajectory.actuators).all()):
+        k = int(np.argmax(~np.isfinite(np.hstack([trajectory.q, trajectory.actuators])).any(1)))
+        raise LimitViolationError(
+            f"non-finite joint or actuator value at t = {trajectory.t_s[k]:.3f} s "
+            f"({SEGMENTS[trajectory.segment[k]]})"
+        )
+    position_usage = robot.compute_limit_usage(trajectory.q, trajectory.actuators)
+    if max(position_usage.values()) > 1.0:  # some sample outside a range: say which
+        v = robot.find_limit_violations(trajectory.q, trajectory.actuators)[0]
         k = v.index
         raise LimitViolationError(
             f"{v.describe()} at t = {trajectory.t_s[k]:.3f} s ({SEGMENTS[trajectory.segment[k]]}, "
             f"s = {trajectory.s_m[k]:.4f} m)"
         )
-    polish = trajectory.mask("polish")
-    reached_tip, reached_axis = robot.compute_tip_and_axis_from_actuators(
-        trajectory.actuators[polish], trajectory.q[polish]
-    )
-    planned = path.evaluate(trajectory.s_m[polish])
-    tip_error, tip_row, axis_error, axis_row = compute_pose_errors(
-        reached_tip, reached_axis, planned.tip_position_m, planned.tool_axis
-    )
+    # The tip and axis reached by the actuators (forward kinematics) against the path.
+    polish = np.flatnonzero(trajectory.segment == SEGMENTS.index("polish"))
+
+    def pose_errors(first: int, last: int) -> tuple[float, int, float, int]:
+        rows = polish[first:last]
+        reached_tip, reached_axis = robot.compute_tip_and_axis_from_actuators(
+            trajectory.actuators[rows], trajectory.q[rows]
+        )
+        planned = path.evaluate(trajectory.s_m[rows])
+        tip_e, tip_k, axis_e, axis_k = compute_pose_errors(
+            reached_tip, reached_axis, planned.tip_position_m, planned.tool_axis
+        )
+        return tip_e, int(rows[tip_k]), axis_e, int(rows[axis_k])
+
+    tip_error, axis_error, tip_row, axis_row = 0.0, 0.0, 0, 0
+    for tip_e, tip_k, axis_e, axis_k in _for_each_chunk(polish.size, pose_errors):
+        if not (tip_e <= tip_error):
+            tip_error, tip_row = tip_e, tip_k
+        if not (axis_e <= axis_error):
+            axis_error, axis_row = axis_e, axis_k
     if not (tip_error <= limits.path_tolerance_m and axis_error <= limits.axis_tolerance_rad):
         k = tip_row if not (tip_error <= limits.path_tolerance_m) else axis_row
         raise LimitViolationError(
             f"tool off the planned path: tip {tip_error:.3g} m (allowed "
             f"{limits.path_tolerance_m:g} m), axis {np.degrees(axis_error):.3g} deg "
             f"(allowed {np.degrees(limits.axis_tolerance_rad):g} deg) near s = "
-            f"{trajectory.s_m[polish][k]:.4f} m"
+            f"{trajectory.s_m[k]:.4f} m"
         )
     return {
         "max_tip_error_m": float(tip_error),
         "max_axis_error_deg": float(np.degrees(axis_error)),
         "velocity_usage": usage["speed"],
         "acceleration_usage": usage["acceleration"],
-        "position_usage": robot.compute_limit_usage(trajectory.q, trajectory.actuators),
+        "position_usage": position_usage,
         # Smooth along the path: every 10th sample (0.2 mm at 20 mm/s) finds its minimum.
         "min_singularity_measure": float(
             np.min(robot.compute_singularity_measure(trajectory.q[::10]))

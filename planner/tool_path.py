@@ -79,7 +79,7 @@ class ToolPath:
             normals = self._spline[1](np.clip(s, 0.0, self.length))
             normals /= np.linalg.norm(normals, axis=1, keepdims=True)
         else:
-            uv, _, _ = self.planar.evaluate(self.planar_arc_length(s))
+            uv = self.planar.points(self.planar_arc_length(s))
             points, normals = self.workpiece.placement.to_world(*self.workpiece.project_local(uv))
         return ToolPoses(points, -normals)
 

@@ -172,17 +172,10 @@ def compute_tip_and_axis(origin, wrist_offset, tool_length, q):
     tip = np.empty((n, 3))
     axis = np.empty((n, 3))
     for i in range(n):
-        sa, ca, sb, cb = math.sin(q[i, 0]), math.cos(q[i, 0]), math.sin(q[i, 1]), math.cos(q[i, 1])
-        s1, c1, s2, c2 = math.sin(q[i, 3]), math.cos(q[i, 3]), math.sin(q[i, 4]), math.cos(q[i, 4])
-        # t = R_leg (sin w2, -sin w1 cos w2, cos w1 cos w2), columns x, y, z of R_leg.
-        u, v, w = s2, -s1 * c2, c1 * c2
-        axis[i, 0] = cb * u + sb * w
-        axis[i, 1] = -sa * sb * u - ca * v + sa * cb * w
-        axis[i, 2] = ca * sb * u - sa * v - ca * cb * w
-        reach = q[i, 2] + wrist_offset
-        tip[i, 0] = origin[0] + reach * sb + tool_length * axis[i, 0]
-        tip[i, 1] = origin[1] + reach * sa * cb + tool_length * axis[i, 1]
-        tip[i, 2] = origin[2] - reach * ca * cb + tool_length * axis[i, 2]
+        _tip_and_axis_one(
+            origin, wrist_offset, tool_length, q[i, 0], q[i, 1], q[i, 2], q[i, 3], q[i, 4],
+            tip, axis, i,
+        )  # fmt: skip
     return tip, axis
 
 
@@ -198,48 +191,112 @@ def compute_leg_jacobian(origin, base, platform, q):
 
 
 @njit(cache=True, nogil=True)
-def solve_joints_from_actuators(origin, base, platform, lengths, guess, tolerance, iterations):
-    """Newton on the leg equations: (a, b, p) (N x 3), final residual (N) [m], status (N).
+def _newton_one(origin, base, platform, lengths, x0, x1, x2, tolerance, iterations, out, jac):
+    """Newton on one pose's leg equations from (x0, x1, x2) = (a, b, p).
 
+    Returns a, b, p, the final residual [m] and the status. The residual is checked before
+    the Jacobian is formed: a guess that already fits (the verification's case) costs one
+    evaluation of the leg lengths. out: scratch (2 x 3), jac: scratch (3 x 3).
+    """
+    r = out[0]
+    for _ in range(iterations):
+        sa, ca, sb, cb = math.sin(x0), math.cos(x0), math.sin(x1), math.cos(x1)
+        _leg_lengths(origin, base, platform, sa, ca, sb, cb, x2, out, 0)
+        worst = 0.0
+        for k in range(3):
+            r[k] -= lengths[k]
+            worst = max(worst, abs(r[k]))
+        if worst <= tolerance:
+            return x0, x1, x2, worst, FK_CONVERGED
+        _leg_jacobian_one(origin, base, platform, x0, x1, x2, out[1], jac)
+        # Cramer's rule on the 3 x 3 system jac dx = r.
+        c00 = jac[1, 1] * jac[2, 2] - jac[1, 2] * jac[2, 1]
+        c01 = jac[1, 2] * jac[2, 0] - jac[1, 0] * jac[2, 2]
+        c02 = jac[1, 0] * jac[2, 1] - jac[1, 1] * jac[2, 0]
+        det = jac[0, 0] * c00 + jac[0, 1] * c01 + jac[0, 2] * c02
+        if det == 0.0 or not math.isfinite(det):
+            return x0, x1, x2, worst, FK_SINGULAR
+        c10 = jac[0, 2] * jac[2, 1] - jac[0, 1] * jac[2, 2]
+        c11 = jac[0, 0] * jac[2, 2] - jac[0, 2] * jac[2, 0]
+        c12 = jac[0, 1] * jac[2, 0] - jac[0, 0] * jac[2, 1]
+        c20 = jac[0, 1] * jac[1, 2] - jac[0, 2] * jac[1, 1]
+        c21 = jac[0, 2] * jac[1, 0] - jac[0, 0] * jac[1, 2]
+        c22 = jac[0, 0] * jac[1, 1] - jac[0, 1] * jac[1, 0]
+        x0 -= (c00 * r[0] + c10 * r[1] + c20 * r[2]) / det
+        x1 -= (c01 * r[0] + c11 * r[1] + c21 * r[2]) / det
+        x2 -= (c02 * r[0] + c12 * r[1] + c22 * r[2]) / det
+    # The residual after the last step.
+    sa, ca, sb, cb = math.sin(x0), math.cos(x0), math.sin(x1), math.cos(x1)
+    _leg_lengths(origin, base, platform, sa, ca, sb, cb, x2, out, 0)
+    worst = max(abs(r[0] - lengths[0]), abs(r[1] - lengths[1]), abs(r[2] - lengths[2]))
+    return x0, x1, x2, worst, FK_CONVERGED if worst <= tolerance else FK_NOT_CONVERGED
+
+
+@njit(cache=True, nogil=True)
+def solve_joints_from_actuators(origin, base, platform, actuators, guess, tolerance, iterations):
+    """Newton on the leg equations: joints q (N x 5), final residual (N) [m], status (N).
+
+    actuators: N x 5 (legs [m], wrist [rad]); guess: (a, b, p) to start from in its first
+    three columns, N rows or one row for all.
     Status per pose: FK_CONVERGED, FK_NOT_CONVERGED (residual above tolerance after
     `iterations` steps) or FK_SINGULAR (a leg Jacobian with zero determinant).
     """
-    n = lengths.shape[0]
-    x = guess.copy()
-    residual = np.full(n, np.inf)
-    status = np.full(n, FK_NOT_CONVERGED, dtype=np.int8)
-    current = np.empty(3)
+    n = actuators.shape[0]
+    q = np.empty((n, 5))
+    residual = np.empty(n)
+    status = np.empty(n, dtype=np.int8)
+    scratch = np.empty((2, 3))
     jac = np.empty((3, 3))
-    r = np.empty(3)
     for i in range(n):
-        for _ in range(iterations):
-            _leg_jacobian_one(origin, base, platform, x[i, 0], x[i, 1], x[i, 2], current, jac)
-            worst = 0.0
-            for k in range(3):
-                r[k] = current[k] - lengths[i, k]
-                worst = max(worst, abs(r[k]))
-            residual[i] = worst
-            if worst <= tolerance:
-                status[i] = FK_CONVERGED
-                break
-            # Cramer's rule on the 3 x 3 system jac dx = r.
-            c00 = jac[1, 1] * jac[2, 2] - jac[1, 2] * jac[2, 1]
-            c01 = jac[1, 2] * jac[2, 0] - jac[1, 0] * jac[2, 2]
-            c02 = jac[1, 0] * jac[2, 1] - jac[1, 1] * jac[2, 0]
-            det = jac[0, 0] * c00 + jac[0, 1] * c01 + jac[0, 2] * c02
-            if det == 0.0 or not math.isfinite(det):
-                status[i] = FK_SINGULAR
-                break
-            c10 = jac[0, 2] * jac[2, 1] - jac[0, 1] * jac[2, 2]
-            c11 = jac[0, 0] * jac[2, 2] - jac[0, 2] * jac[2, 0]
-            c12 = jac[0, 1] * jac[2, 0] - jac[0, 0] * jac[2, 1]
-            c20 = jac[0, 1] * jac[1, 2] - jac[0, 2] * jac[1, 1]
-            c21 = jac[0, 2] * jac[1, 0] - jac[0, 0] * jac[1, 2]
-            c22 = jac[0, 0] * jac[1, 1] - jac[0, 1] * jac[1, 0]
-            x[i, 0] -= (c00 * r[0] + c10 * r[1] + c20 * r[2]) / det
-            x[i, 1] -= (c01 * r[0] + c11 * r[1] + c21 * r[2]) / det
-            x[i, 2] -= (c02 * r[0] + c12 * r[1] + c22 * r[2]) / det
-    return x, residual, status
+        g = i if guess.shape[0] == n else 0
+        x0, x1, x2, residual[i], status[i] = _newton_one(
+            origin, base, platform, actuators[i], guess[g, 0], guess[g, 1], guess[g, 2],
+            tolerance, iterations, scratch, jac,
+        )  # fmt: skip
+        q[i, 0], q[i, 1], q[i, 2] = x0, x1, x2
+        q[i, 3], q[i, 4] = actuators[i, 3], actuators[i, 4]
+    return q, residual, status
+
+
+@njit(cache=True, nogil=True)
+def _tip_and_axis_one(origin, wrist_offset, tool_length, a, b, p, w1, w2, tip, axis, row):
+    """Tool tip and axis of one pose into tip[row], axis[row]."""
+    sa, ca, sb, cb = math.sin(a), math.cos(a), math.sin(b), math.cos(b)
+    s1, c1, s2, c2 = math.sin(w1), math.cos(w1), math.sin(w2), math.cos(w2)
+    # t = R_leg (sin w2, -sin w1 cos w2, cos w1 cos w2), columns x, y, z of R_leg.
+    u, v, w = s2, -s1 * c2, c1 * c2
+    axis[row, 0] = cb * u + sb * w
+    axis[row, 1] = -sa * sb * u - ca * v + sa * cb * w
+    axis[row, 2] = ca * sb * u - sa * v - ca * cb * w
+    reach = p + wrist_offset
+    tip[row, 0] = origin[0] + reach * sb + tool_length * axis[row, 0]
+    tip[row, 1] = origin[1] + reach * sa * cb + tool_length * axis[row, 1]
+    tip[row, 2] = origin[2] - reach * ca * cb + tool_length * axis[row, 2]
+
+
+@njit(cache=True, nogil=True)
+def solve_tip_and_axis_from_actuators(
+    origin, wrist_offset, tool_length, base, platform, actuators, guess, tolerance, iterations
+):
+    """`solve_joints_from_actuators`, then the tool tip and axis: tip, axis, residual, status."""
+    n = actuators.shape[0]
+    tip = np.empty((n, 3))
+    axis = np.empty((n, 3))
+    residual = np.empty(n)
+    status = np.empty(n, dtype=np.int8)
+    scratch = np.empty((2, 3))
+    jac = np.empty((3, 3))
+    for i in range(n):
+        g = i if guess.shape[0] == n else 0
+        x0, x1, x2, residual[i], status[i] = _newton_one(
+            origin, base, platform, actuators[i], guess[g, 0], guess[g, 1], guess[g, 2],
+            tolerance, iterations, scratch, jac,
+        )  # fmt: skip
+        _tip_and_axis_one(
+            origin, wrist_offset, tool_length, x0, x1, x2, actuators[i, 3], actuators[i, 4],
+            tip, axis, i,
+        )  # fmt: skip
+    return tip, axis, residual, status
 
 
 @njit(cache=True, nogil=True)

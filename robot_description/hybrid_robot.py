@@ -57,6 +57,29 @@ def _as_rows(name: str, values: ArrayLike, width: int) -> FloatArray:
     return array
 
 
+def _raise_unless_converged(
+    a: FloatArray,
+    residual: FloatArray,
+    status: NDArray[np.int8],
+    tolerance_m: float,
+    max_iterations: int,
+) -> None:
+    if np.any(status == kin.FK_SINGULAR):
+        i = int(np.argmax(status == kin.FK_SINGULAR))
+        raise ForwardKinematicsError(
+            f"forward kinematics from actuators: singular leg Jacobian at pose {i} "
+            f"(legs {a[i, :3].tolist()} m)"
+        )
+    bad = status != kin.FK_CONVERGED
+    if np.any(bad):
+        i = int(np.argmax(bad))
+        raise ForwardKinematicsError(
+            f"forward kinematics from actuators did not converge for pose {i} "
+            f"(legs {a[i, :3].tolist()} m): residual {residual[i]:.3g} m > {tolerance_m} m "
+            f"after {max_iterations} Newton steps"
+        )
+
+
 class HybridRobot:
     """The hybrid robot: geometry, pinocchio model of the serial-equivalent chain, kinematics.
 
@@ -230,45 +253,33 @@ class HybridRobot:
         Raises:
             ForwardKinematicsError: Some pose did not converge (names the first one).
         """
-        a = _as_rows("actuators", actuators, 5)
-        g = self.geometry
-        lengths = a[:, :3]
-        if q_guess is None:
-            # Vertical central leg: l_i^2 = h_i^2 + (p + P_iz - (O_z - B_iz))^2, where h_i is the
-            # horizontal offset between the anchors (platform y is world -y at zero tilt).
-            platform_xy = g.platform_anchors_m[:, :2] * np.array([1.0, -1.0])
-            h2 = np.sum((g.base_anchors_m[:, :2] - self._origin[:2] - platform_xy) ** 2, axis=1)
-            drop = self._origin[2] - g.base_anchors_m[:, 2] - g.platform_anchors_m[:, 2]
-            p0 = np.mean(np.sqrt(np.maximum(lengths**2 - h2, 1e-6)) + drop, axis=1)
-            qp = np.stack([np.zeros_like(p0), np.zeros_like(p0), p0], axis=1)
-        else:
-            qp = _as_rows("q_guess", q_guess, 5)[:, :3].copy()
-            if qp.shape[0] == 1 and a.shape[0] > 1:
-                qp = np.repeat(qp, a.shape[0], axis=0)
-        qp, residual, status = kin.solve_joints_from_actuators(
-            self._origin,
-            self._base,
-            self._platform,
-            np.ascontiguousarray(lengths),
-            np.ascontiguousarray(qp),
-            tolerance_m,
-            max_iterations,
+        a, guess = self._newton_start(actuators, q_guess)
+        q, residual, status = kin.solve_joints_from_actuators(
+            self._origin, self._base, self._platform, a, guess, tolerance_m, max_iterations
         )
-        if np.any(status == kin.FK_SINGULAR):
-            i = int(np.argmax(status == kin.FK_SINGULAR))
-            raise ForwardKinematicsError(
-                f"forward kinematics from actuators: singular leg Jacobian at pose {i} "
-                f"(legs {a[i, :3].tolist()} m)"
-            )
-        bad = status != kin.FK_CONVERGED
-        if np.any(bad):
-            i = int(np.argmax(bad))
-            raise ForwardKinematicsError(
-                f"forward kinematics from actuators did not converge for pose {i} "
-                f"(legs {a[i, :3].tolist()} m): residual {residual[i]:.3g} m > {tolerance_m} m "
-                f"after {max_iterations} Newton steps"
-            )
-        return np.concatenate([qp, a[:, 3:5]], axis=1)
+        _raise_unless_converged(a, residual, status, tolerance_m, max_iterations)
+        return q
+
+    def _newton_start(
+        self, actuators: ArrayLike, q_guess: ArrayLike | None
+    ) -> tuple[FloatArray, FloatArray]:
+        """The actuators as rows, and the Newton iteration's start (N or 1 rows)."""
+        a = _as_rows("actuators", actuators, 5)
+        if q_guess is not None:
+            guess = _as_rows("q_guess", q_guess, 5)
+            if guess.shape[0] not in (1, a.shape[0]):
+                raise ValueError(
+                    f"q_guess has {guess.shape[0]} rows, expected 1 or {a.shape[0]} (one per pose)"
+                )
+            return a, guess
+        # Vertical central leg: l_i^2 = h_i^2 + (p + P_iz - (O_z - B_iz))^2, where h_i is the
+        # horizontal offset between the anchors (platform y is world -y at zero tilt).
+        g = self.geometry
+        platform_xy = g.platform_anchors_m[:, :2] * np.array([1.0, -1.0])
+        h2 = np.sum((g.base_anchors_m[:, :2] - self._origin[:2] - platform_xy) ** 2, axis=1)
+        drop = self._origin[2] - g.base_anchors_m[:, 2] - g.platform_anchors_m[:, 2]
+        p0 = np.mean(np.sqrt(np.maximum(a[:, :3] ** 2 - h2, 1e-6)) + drop, axis=1)
+        return a, np.stack([np.zeros_like(p0), np.zeros_like(p0), p0], axis=1)
 
     def compute_forward_kinematics_from_actuators(
         self, actuators: ArrayLike, q_guess: ArrayLike | None = None
@@ -277,12 +288,32 @@ class HybridRobot:
         return self.compute_tool_pose(self.compute_joints_from_actuators(actuators, q_guess))
 
     def compute_tip_and_axis_from_actuators(
-        self, actuators: ArrayLike, q_guess: ArrayLike | None = None
+        self,
+        actuators: ArrayLike,
+        q_guess: ArrayLike | None = None,
+        *,
+        tolerance_m: float = 1e-13,
+        max_iterations: int = 30,
     ) -> tuple[FloatArray, FloatArray]:
-        """Tool tip (N x 3) [m] and axis (N x 3) of actuators a, without the rotation."""
-        q = self.compute_joints_from_actuators(actuators, q_guess)
+        """Tool tip (N x 3) [m] and axis (N x 3) of actuators a, in one pass (no rotation).
+
+        Same iteration and errors as `compute_joints_from_actuators`.
+        """
+        a, guess = self._newton_start(actuators, q_guess)
         g = self.geometry
-        return kin.compute_tip_and_axis(self._origin, g.wrist_offset_m, g.tool_length_m, q)
+        tip, axis, residual, status = kin.solve_tip_and_axis_from_actuators(
+            self._origin,
+            g.wrist_offset_m,
+            g.tool_length_m,
+            self._base,
+            self._platform,
+            a,
+            guess,
+            tolerance_m,
+            max_iterations,
+        )
+        _raise_unless_converged(a, residual, status, tolerance_m, max_iterations)
+        return tip, axis
 
     # ---- Jacobians ----------------------------------------------------------------------
     def compute_tool_jacobian(self, q: ArrayLike) -> FloatArray:

@@ -96,6 +96,9 @@ def test_closed_form_fk_matches_pinocchio() -> None:
     tip, axis = ROBOT.compute_tip_and_axis_from_actuators(ROBOT.compute_actuators(q), q)
     np.testing.assert_allclose(tip, pinocchio.tip_position_m, atol=1e-12)
     np.testing.assert_allclose(axis, pinocchio.tool_axis, atol=1e-12)
+    tip, axis = ROBOT.compute_tip_and_axis_from_actuators(ROBOT.compute_actuators(q))
+    np.testing.assert_allclose(tip, pinocchio.tip_position_m, atol=1e-9)
+    np.testing.assert_allclose(axis, pinocchio.tool_axis, atol=1e-9)
 
 
 def _random_q(n: int, seed: int) -> np.ndarray:
