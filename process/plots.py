@@ -18,6 +18,8 @@ __all__ = ["plot_force", "plot_force_comparison", "plot_removal", "plot_trajecto
 
 MAX_POINTS = 4000
 """Points per plotted line; longer lines are reduced to their min/max envelope per bucket."""
+MAX_PATH_POINTS = 20000
+"""Vertices of the tool path drawn over the removal map."""
 
 
 def _envelope(t: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -71,7 +73,7 @@ def plot_force(trace: ForceTrace, path: str | Path, *, title: str, band_N: float
     lines = ax.get_legend_handles_labels()
     more = right.get_legend_handles_labels()
     ax.legend(lines[0] + more[0], lines[1] + more[1], loc="lower right", fontsize=8)
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.07, right=0.91, top=0.93, bottom=0.1)  # tight_layout: +0.1 s
     fig.savefig(path)
     plt.close(fig)
 
@@ -176,9 +178,12 @@ def plot_removal(
     fig, ax = plt.subplots(figsize=(7.5, 6.5), dpi=110)
     extent = (u_m[0] * 1e3, u_m[-1] * 1e3, v_m[0] * 1e3, v_m[-1] * 1e3)
     image = ax.imshow(1e9 * depth_m.T, origin="lower", extent=extent, cmap="viridis")
+    # At most MAX_PATH_POINTS vertices of the path (0.1 mm apart on the default job).
+    step = max(1, int(np.ceil(len(path_uv_m) / MAX_PATH_POINTS)))
+    shown = np.concatenate([path_uv_m[::step], path_uv_m[-1:]])
     ax.plot(
-        1e3 * path_uv_m[:, 0],
-        1e3 * path_uv_m[:, 1],
+        1e3 * shown[:, 0],
+        1e3 * shown[:, 1],
         color="white",
         lw=0.5,
         alpha=0.6,
@@ -191,6 +196,6 @@ def plot_removal(
     ax.set_title(title)
     ax.legend(loc="upper right", fontsize=8)
     fig.colorbar(image, ax=ax, label="removal depth [nm]")
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.1, right=0.98, top=0.94, bottom=0.08)
     fig.savefig(path)
     plt.close(fig)

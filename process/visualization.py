@@ -25,6 +25,7 @@ import meshcat
 import meshcat.animation
 import meshcat.geometry as mg
 import meshcat.transformations as mt
+import msgpack
 import numpy as np
 import pinocchio as pin
 import umsgpack
@@ -139,18 +140,18 @@ def _visuals(robot: HybridRobot) -> list[tuple[str, Any, FloatArray, int]]:
     return out
 
 
-def _leg_transform(base: FloatArray, platform: FloatArray) -> FloatArray:
-    """A unit cylinder (along y) stretched from base to platform."""
+def _leg_transforms(base: FloatArray, platform: FloatArray) -> FloatArray:
+    """Unit cylinders (along y) stretched from base to platform, F x 4 x 4 for F frames."""
     axis = platform - base
-    length = float(np.linalg.norm(axis))
-    y = axis / length
-    helper = np.array([1.0, 0.0, 0.0]) if abs(y[0]) < 0.9 else np.array([0.0, 0.0, 1.0])
+    length = np.linalg.norm(axis, axis=1)
+    y = axis / length[:, None]
+    helper = np.where(np.abs(y[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 0.0, 1.0]])
     x = np.cross(y, helper)
-    x /= np.linalg.norm(x)
+    x /= np.linalg.norm(x, axis=1, keepdims=True)
     z = np.cross(x, y)
-    m = np.eye(4)
-    m[:3, 0], m[:3, 1], m[:3, 2] = x, y * length, z
-    m[:3, 3] = 0.5 * (base + platform)
+    m = np.tile(np.eye(4), (base.shape[0], 1, 1))
+    m[:, :3, 0], m[:, :3, 1], m[:, :3, 2] = x, y * length[:, None], z
+    m[:, :3, 3] = 0.5 * (base + platform)
     return m
 
 
@@ -288,7 +289,7 @@ def build_preview_scene(
     base, platform = robot.compute_anchor_positions(trajectory.q[samples])
     scales: dict[str, FloatArray] = {}
     for k in range(3):
-        unit = np.array([_leg_transform(base[f, k], platform[f, k]) for f in range(frames)])
+        unit = _leg_transforms(base[:, k], platform[:, k])
         length = np.linalg.norm(unit[:, :3, 1], axis=1)
         unit[:, :3, 1] /= length[:, None]
         tracks[f"robot/leg{k + 1}"] = unit
@@ -366,10 +367,22 @@ if (match) {{
 """
 
 
+def _pack(command: dict[str, Any]) -> bytes:
+    """msgpack bytes of a meshcat command: the same bytes as meshcat's own `umsgpack.packb`
+    (test), from the C packer (20 times faster on the default job's 2.7 MB of commands)."""
+    return msgpack.packb(command, default=_pack_extension)
+
+
+def _pack_extension(value: Any) -> msgpack.ExtType:
+    if isinstance(value, umsgpack.Ext):  # meshcat's typed arrays
+        return msgpack.ExtType(value.type, value.data)
+    raise TypeError(f"cannot pack {type(value).__name__} for meshcat")
+
+
 def write_preview_html(scene: PreviewScene, path: str | Path, *, title: str = "polishplan") -> None:
     """One standalone page: the viewer's JavaScript and all commands inlined (offline)."""
     viewer_js = (Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js").read_text()
-    encoded = [base64.b64encode(umsgpack.packb(c)).decode("ascii") for c in scene.commands()]
+    encoded = [base64.b64encode(_pack(c)).decode("ascii") for c in scene.commands()]
     page = _PAGE.format(
         title=title,
         viewer_js=viewer_js,
@@ -389,7 +402,7 @@ def serve_preview(scene: PreviewScene) -> meshcat.Visualizer:
             [
                 command["type"].encode("utf-8"),
                 command.get("path", "").encode("utf-8"),
-                umsgpack.packb(command),
+                _pack(command),
             ]
         )
         visualizer.window.zmq_socket.recv()

@@ -9,12 +9,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import umsgpack
 from PIL import Image
 
 from process.cli import main as polishplan
 from process.job import load_job
 from process.job_run import run_job
-from process.visualization import compute_force_colours, serve_preview
+from process.visualization import _pack, compute_force_colours, serve_preview
 
 HERE = Path(__file__).parent
 _spec = importlib.util.spec_from_file_location("browser", HERE / "browser.py")
@@ -44,6 +45,25 @@ def test_scene_holds_the_named_objects(run) -> None:
     }
     assert result.scene.animation is not None
     assert result.scene.duration_s == pytest.approx(result.plan.trajectory.duration_s)
+
+
+def test_commands_pack_to_the_bytes_of_meshcats_own_packer(run) -> None:
+    _, result = run
+    commands = list(result.scene.commands())
+    assert any("Ext" in repr(type(v)) for c in commands for v in _leaves(c))  # typed arrays
+    for command in commands:
+        assert _pack(command) == umsgpack.packb(command)
+
+
+def _leaves(value):
+    if isinstance(value, dict):
+        for v in value.values():
+            yield from _leaves(v)
+    elif isinstance(value, list | tuple):
+        for v in value:
+            yield from _leaves(v)
+    else:
+        yield value
 
 
 def test_path_has_one_vertex_per_polishing_sample_coloured_by_force(run) -> None:
