@@ -13,7 +13,6 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 from scipy.linalg import expm
-from scipy.signal import place_poles
 
 from force_control import _control_law as law
 from force_control._validation import check_number
@@ -140,7 +139,7 @@ class ControllerConfig:
         ad, bd = e[:3, :3], e[:3, 3:]
         poles = np.exp(-loop.observer_pole_rad_s * dt * np.array([1.0, 1.1, 1.2]))
         try:
-            gain = place_poles(ad.T, np.array([[1.0], [0.0], [0.0]]), poles).gain_matrix.T[:, 0]
+            gain = place_observer_poles(ad, poles)
         except ValueError as exc:
             raise ScenarioError(
                 f"position_loop.observer_pole_rad_s = {loop.observer_pole_rad_s}: cannot place "
@@ -152,6 +151,42 @@ class ControllerConfig:
         if not np.all(np.isfinite(p)):
             raise ScenarioError("controller parameters are not finite (check the model and rate)")
         return p
+
+
+def place_observer_poles(ad: FloatArray, poles: FloatArray) -> FloatArray:
+    """Gain L (3) of the observer x' = Ad x + ... + L (y - x_1): eig(Ad - L e_1^T) = poles.
+
+    Ackermann's formula on the dual pair (Ad^T, e_1), written for N = Ad - I and the poles
+    less 1 (the same gain: shifting A and the poles by I changes neither side), with the
+    observability matrix's columns scaled to unit norm: at a 1-10 kHz rate Ad is within
+    1e-3 of the identity, and [b, Ad b, Ad^2 b] would be singular to working precision.
+    (scipy.signal.place_poles gives the same gain, test; importing scipy.signal costs ~0.8 s
+    of every run.)
+
+    Raises:
+        ValueError: The pair is not observable, or the placed poles are off.
+    """
+    n = ad.shape[0]
+    shifted = ad.T - np.eye(n)
+    b = np.zeros(n)
+    b[0] = 1.0
+    columns = [b]
+    for _ in range(n - 1):
+        columns.append(shifted @ columns[-1])
+    w = np.column_stack(columns)
+    scale = np.linalg.norm(w, axis=0)
+    if np.any(scale == 0.0) or np.linalg.cond(w / scale) > 1e12:
+        raise ValueError("the observer's output does not see every state (not observable)")
+    phi = np.eye(n)
+    for pole in poles:
+        phi = phi @ (shifted - (pole - 1.0) * np.eye(n))
+    # K = e_n^T W^-1 phi(N): solve with the scaled columns, then undo the scaling.
+    row = np.linalg.solve((w / scale).T, np.eye(n)[:, -1]) / scale[-1]
+    gain = row @ phi
+    placed = np.sort(np.linalg.eigvals(ad - np.outer(gain, b)).real)
+    if not np.allclose(placed, np.sort(poles), rtol=0.0, atol=1e-9):
+        raise ValueError(f"placed poles {placed} differ from the requested {np.sort(poles)}")
+    return gain
 
 
 class ForceController:

@@ -7,6 +7,8 @@ once (`StagedOutput`): a run that fails leaves none.
 
 from __future__ import annotations
 
+import shutil
+import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -28,6 +30,7 @@ from planner import (
     build_circle_line_circle,
     plan_polishing,
 )
+from process.background import BackgroundTask
 from process.force_csv import write_force_csv
 from process.job import Job
 from process.motion_program import build_motion_program
@@ -174,65 +177,94 @@ def run_job(job: Job, out_dir: str | Path, progress: Progress | None = None) -> 
     report["removal"] = removal_report
     timings["removal"] = time.perf_counter() - clock
 
-    say("exporting the motion program")
-    clock = time.perf_counter()
-    export = build_motion_program(robot, trajectory, signals["f_d"], job.export, job_name=job.name)
-    report["program"] = export.report
-    report["checks"]["program_within_tolerance"] = (
-        export.max_tip_deviation_m <= job.export.path_tolerance_m
-    )
-    timings["export"] = time.perf_counter() - clock
-
-    say("building the preview")
-    clock = time.perf_counter()
-    scene = build_preview_scene(
-        robot,
-        trajectory,
-        trace.f_contact_N,
-        trace.f_desired_N,
-        job.workpiece,
-        real_surface_deviation=lambda points, normals: _real_deviation(job, points, normals),
-        exaggeration=job.preview_form_exaggeration,
-    )
-    timings["preview"] = preview_build_s = time.perf_counter() - clock
-
-    say("writing outputs")
-    clock = time.perf_counter()
-    g = robot.geometry
-    with StagedOutput(out_dir) as out:
-        write_trajectory_csv(out.path("trajectory.csv"), trajectory)
-        out.write_text("program.pmc", export.text)
-        clock_preview = time.perf_counter()
-        write_preview_html(scene, out.path("preview.html"), title=f"polishplan: {job.name}")
-        timings["preview"] += time.perf_counter() - clock_preview
-        _write_removal_csv(out.path("removal.csv"), removal, job.workpiece.aperture_radius_m)
-        plot_removal(
-            removal.u_m,
-            removal.v_m,
-            removal.depth_m,
-            _local_uv(job, trajectory.tip_position_m[trajectory.mask("polish")]),
-            job.workpiece.aperture_radius_m,
-            out.path("removal.png"),
-            title=f"{job.name}: predicted removal (Preston)",
+    # The PNGs are drawn in a child process on another core while this one goes on.
+    png_dir = Path(tempfile.mkdtemp(prefix="polishplan-plots-"))
+    plots = BackgroundTask(lambda: _write_plots(job, trajectory, trace, removal, png_dir))
+    try:
+        say("exporting the motion program")
+        clock = time.perf_counter()
+        export = build_motion_program(
+            robot, trajectory, signals["f_d"], job.export, job_name=job.name
         )
-        write_force_csv(out.path("force.csv"), trace, trajectory.s_m)
-        plot_force(trace, out.path("force.png"), title=f"{job.name}: contact force along the path")
-        plot_trajectory(
-            trajectory.t_s,
-            trajectory.feed_m_s,
-            trajectory.actuators,
-            trajectory.actuator_velocity,
-            g.actuator_lower,
-            g.actuator_upper,
-            g.actuator_velocity_limit,
-            out.path("trajectory.png"),
-            title=f"{job.name}: feed and actuators",
+        report["program"] = export.report
+        report["checks"]["program_within_tolerance"] = (
+            export.max_tip_deviation_m <= job.export.path_tolerance_m
         )
-        timings["outputs"] = time.perf_counter() - clock - (timings["preview"] - preview_build_s)
-        timings["total"] = time.perf_counter() - start
-        report["runtime_s"] = timings
-        out.write_json("report.json", report)
+        timings["export"] = time.perf_counter() - clock
+
+        say("building the preview")
+        clock = time.perf_counter()
+        scene = build_preview_scene(
+            robot,
+            trajectory,
+            trace.f_contact_N,
+            trace.f_desired_N,
+            job.workpiece,
+            real_surface_deviation=lambda points, normals: _real_deviation(job, points, normals),
+            exaggeration=job.preview_form_exaggeration,
+        )
+        timings["preview"] = preview_build_s = time.perf_counter() - clock
+
+        say("writing outputs")
+        clock = time.perf_counter()
+        with StagedOutput(out_dir) as out:
+            write_trajectory_csv(out.path("trajectory.csv"), trajectory)
+            out.write_text("program.pmc", export.text)
+            clock_preview = time.perf_counter()
+            write_preview_html(scene, out.path("preview.html"), title=f"polishplan: {job.name}")
+            timings["preview"] += time.perf_counter() - clock_preview
+            _write_removal_csv(out.path("removal.csv"), removal, job.workpiece.aperture_radius_m)
+            write_force_csv(out.path("force.csv"), trace, trajectory.s_m)
+            clock_plots = time.perf_counter()
+            plots.wait()
+            timings["waiting_for_plots"] = time.perf_counter() - clock_plots
+            for name in PLOT_NAMES:
+                shutil.move(png_dir / name, out.path(name))
+            timings["outputs"] = (
+                time.perf_counter() - clock - (timings["preview"] - preview_build_s)
+            )
+            timings["total"] = time.perf_counter() - start
+            report["runtime_s"] = timings
+            out.write_json("report.json", report)
+    finally:
+        plots.cancel()
+        shutil.rmtree(png_dir, ignore_errors=True)
     return JobResult(plan, trace, report, scene)
+
+
+PLOT_NAMES = ("removal.png", "force.png", "trajectory.png")
+
+
+def _write_plots(
+    job: Job,
+    trajectory: Trajectory,
+    trace: ForceTrace,
+    removal: RemovalMap,
+    directory: Path,
+) -> None:
+    """removal.png, force.png and trajectory.png into `directory`."""
+    g = job.geometry
+    plot_removal(
+        removal.u_m,
+        removal.v_m,
+        removal.depth_m,
+        _local_uv(job, trajectory.tip_position_m[trajectory.mask("polish")]),
+        job.workpiece.aperture_radius_m,
+        directory / "removal.png",
+        title=f"{job.name}: predicted removal (Preston)",
+    )
+    plot_force(trace, directory / "force.png", title=f"{job.name}: contact force along the path")
+    plot_trajectory(
+        trajectory.t_s,
+        trajectory.feed_m_s,
+        trajectory.actuators,
+        trajectory.actuator_velocity,
+        g.actuator_lower,
+        g.actuator_upper,
+        g.actuator_velocity_limit,
+        directory / "trajectory.png",
+        title=f"{job.name}: feed and actuators",
+    )
 
 
 def _real_deviation(job: Job, points_m: np.ndarray, normals: np.ndarray) -> np.ndarray:

@@ -22,8 +22,8 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
+import scipy.fft
 from numpy.typing import NDArray
-from scipy.signal import fftconvolve
 
 __all__ = [
     "PlanetaryHead",
@@ -31,6 +31,7 @@ __all__ = [
     "compute_removal_map",
     "compute_tif_grid",
     "compute_tif_radial",
+    "convolve_same",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -133,6 +134,20 @@ class RemovalMap(NamedTuple):
     depth_m: FloatArray
 
 
+def convolve_same(a: FloatArray, kernel: FloatArray) -> FloatArray:
+    """2-D convolution of `a` with `kernel` by FFT, cropped to a's shape around its centre.
+
+    scipy.signal.fftconvolve(a, kernel, mode="same") to round-off (test), without importing
+    scipy.signal (~0.8 s of every run).
+    """
+    full = [n + k - 1 for n, k in zip(a.shape, kernel.shape, strict=True)]
+    size = [scipy.fft.next_fast_len(n, real=True) for n in full]
+    product = scipy.fft.rfftn(a, size) * scipy.fft.rfftn(kernel, size)
+    result = scipy.fft.irfftn(product, size)
+    start = [(f - n) // 2 for f, n in zip(full, a.shape, strict=True)]
+    return result[start[0] : start[0] + a.shape[0], start[1] : start[1] + a.shape[1]]
+
+
 def compute_removal_map(
     head: PlanetaryHead,
     preston_m2_per_N: float,
@@ -166,7 +181,7 @@ def compute_removal_map(
     ):
         np.add.at(dwell, (i + di, j + dj), weight * w)
     kernel, _ = compute_tif_grid(head, step_m)
-    depth = preston_m2_per_N / head.area_m2 * fftconvolve(dwell, kernel, mode="same")
+    depth = preston_m2_per_N / head.area_m2 * convolve_same(dwell, kernel)
     # The FFT leaves round-off of ~1e-16 of the peak where nothing was removed: clear it.
     depth[depth < 1e-12 * max(float(np.max(depth)), 0.0)] = 0.0
     return RemovalMap(axis, axis, depth)

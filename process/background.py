@@ -1,0 +1,103 @@
+"""Run one piece of work in a forked child process while the parent goes on.
+
+The run's PNG plots take ~1 s of matplotlib drawing that holds the GIL (a thread would not
+help): a forked child inherits the data it draws (copy-on-write, nothing pickled) and draws
+them on the second core while the parent exports the program and writes the other files.
+Where fork is not the safe default (anything but Linux) or there is one core, the work runs
+inline when waited for. The child reports failure with its traceback; the parent re-raises.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import sys
+import traceback
+from collections.abc import Callable
+from typing import Any
+
+__all__ = ["BackgroundError", "BackgroundTask"]
+
+
+class BackgroundError(RuntimeError):
+    """The background work failed (the message holds the child's traceback)."""
+
+
+def _cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+class BackgroundTask:
+    """`function()` in a forked child (Linux, >= 2 cores), else inline at `wait()`.
+
+    Args:
+        function: The work; it must not need the parent's threads (fork copies only the
+            calling thread).
+        forked: Fork if possible (default); False runs inline (tests, debugging).
+    """
+
+    def __init__(self, function: Callable[[], Any], *, forked: bool = True) -> None:
+        self._function: Callable[[], Any] | None = function
+        self._process: Any = None
+        self._reader: Any = None
+        if forked and sys.platform.startswith("linux") and _cores() > 1:
+            # The child would flush a copy of anything still buffered: flush it once, here.
+            sys.stdout.flush()
+            sys.stderr.flush()
+            context = multiprocessing.get_context("fork")
+            self._reader, writer = context.Pipe(duplex=False)
+            self._process = context.Process(target=_child, args=(function, writer), daemon=True)
+            self._process.start()
+            writer.close()
+            self._function = None
+
+    @property
+    def forked(self) -> bool:
+        """Whether the work runs in a child process."""
+        return self._process is not None
+
+    def wait(self) -> None:
+        """Block until the work is done.
+
+        Raises:
+            BackgroundError: It failed in the child (with the child's traceback) or the child
+                died; run inline, the work's own exception.
+        """
+        if self._function is not None:
+            function, self._function = self._function, None
+            function()
+            return
+        if self._process is None:
+            return
+        try:
+            message = self._reader.recv()
+        except EOFError:
+            message = "the child process ended without a word"
+        self._process.join()
+        code = self._process.exitcode
+        self._process = None
+        self._reader.close()
+        if message is not None or code != 0:
+            raise BackgroundError(f"background work failed (exit code {code}):\n{message}")
+
+    def cancel(self) -> None:
+        """Stop the work if it still runs (nothing it wrote is used)."""
+        self._function = None
+        if self._process is not None:
+            self._process.terminate()
+            self._process.join()
+            self._process = None
+            self._reader.close()
+
+
+def _child(function: Callable[[], Any], writer: Any) -> None:
+    try:
+        function()
+        writer.send(None)
+    except BaseException:
+        writer.send(traceback.format_exc())
+    finally:
+        writer.close()
