@@ -6,8 +6,9 @@ import math
 
 import numpy as np
 import pytest
+from scipy.signal import fftconvolve
 
-from process.removal import PlanetaryHead, compute_removal_map, compute_tif_radial
+from process.removal import PlanetaryHead, compute_removal_map, compute_tif_radial, convolve_same
 
 K_P = 1e-13
 HEAD = PlanetaryHead.from_rpm(0.02, 60.0, 300.0, 0.01)
@@ -67,4 +68,13 @@ def test_radial_tif_is_zero_outside_the_swept_area() -> None:
     assert compute_tif_radial(HEAD, 0.0305) == 0.0
     assert compute_tif_radial(HEAD, 0.0) == pytest.approx(
         math.hypot(0.0, HEAD.rotation_rad_s * 0.01)
+    )
+
+
+@pytest.mark.parametrize(("a_shape", "k_shape"), [((64, 64), (21, 21)), ((101, 99), (20, 33))])
+def test_fft_convolution_equals_scipys(a_shape, k_shape) -> None:
+    rng = np.random.default_rng(4)
+    a, kernel = rng.random(a_shape), rng.random(k_shape)
+    np.testing.assert_allclose(
+        convolve_same(a, kernel), fftconvolve(a, kernel, mode="same"), rtol=0, atol=1e-12
     )
