@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import hashlib
+import itertools
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -23,6 +24,7 @@ from numpy.typing import NDArray
 
 from planner import Trajectory
 from process.exceptions import JobError
+from process.fixed_point import format_lines
 from robot_description import HybridRobot
 
 __all__ = [
@@ -161,32 +163,71 @@ def _refine(
     bounds: list[int],
     tolerance: float,
 ) -> tuple[list[int], float]:
-    """Halve the segments whose cubic leaves the planned tip path by more than `tolerance`."""
+    """Halve the segments whose cubic leaves the planned tip path by more than `tolerance`.
+
+    Each pass re-interpolates only the segments it made (every sample of each, by FK).
+    """
+    starts, ends = np.array(bounds[:-1]), np.array(bounds[1:])
+    worst = _segment_deviations(robot, trajectory, starts, ends)
+    while True:
+        bad = (worst > tolerance) & (ends - starts > 1)
+        if not np.any(bad):
+            return sorted({*starts.tolist(), int(ends[-1])}), float(np.max(worst))
+        middle = (starts[bad] + ends[bad]) // 2
+        new_starts = np.concatenate([starts[bad], middle])
+        new_ends = np.concatenate([middle, ends[bad]])
+        new_worst = _segment_deviations(robot, trajectory, new_starts, new_ends)
+        starts = np.concatenate([starts[~bad], new_starts])
+        ends = np.concatenate([ends[~bad], new_ends])
+        worst = np.concatenate([worst[~bad], new_worst])
+        order = np.argsort(starts, kind="stable")
+        starts, ends, worst = starts[order], ends[order], worst[order]
+
+
+REFINE_CHUNK_SAMPLES = 1 << 16
+
+
+def _segment_deviations(
+    robot: HybridRobot, trajectory: Trajectory, starts: NDArray[np.intp], ends: NDArray[np.intp]
+) -> FloatArray:
+    """Largest tip distance from the plan of each segment's cubic at its servo samples [m]."""
     a, v = trajectory.actuators, trajectory.actuator_velocity
     dt = float(trajectory.t_s[1] - trajectory.t_s[0])
-    while True:
-        starts = np.array(bounds[:-1])
-        ends = np.array(bounds[1:])
-        worst = np.zeros(starts.size)
-        # Re-interpolate every segment at the servo samples, in one vectorised pass.
-        index = np.concatenate([np.arange(s, e + 1) for s, e in zip(starts, ends, strict=True)])
-        owner = np.concatenate(
-            [np.full(e - s + 1, k) for k, (s, e) in enumerate(zip(starts, ends, strict=True))]
-        )
-        tau = (index - starts[owner]) * dt
-        duration = ((ends - starts) * dt)[owner]
+    worst = np.zeros(starts.size)
+    counts = ends - starts + 1
+    # Groups of whole segments of about REFINE_CHUNK_SAMPLES samples each.
+    group = np.cumsum(counts) // REFINE_CHUNK_SAMPLES
+    edges = np.concatenate([[0], np.flatnonzero(np.diff(group)) + 1, [starts.size]])
+    for first, last in itertools.pairwise(edges.tolist()):
+        s, e, c = starts[first:last], ends[first:last], counts[first:last]
+        owner = np.repeat(np.arange(s.size), c)
+        offsets = np.concatenate([[0], np.cumsum(c)[:-1]])
+        local = np.arange(owner.size) - offsets[owner]
+        index = s[owner] + local
         cubic, _, _ = compute_hermite(
-            a[starts[owner]], v[starts[owner]], a[ends[owner]], v[ends[owner]], duration, tau
+            a[s[owner]], v[s[owner]], a[e[owner]], v[e[owner]], ((e - s) * dt)[owner], local * dt
         )
-        q = robot.compute_joints_from_actuators(cubic, trajectory.q[index])
-        tips = robot.compute_tool_pose(q).tip_position_m
+        tips, _ = robot.compute_tip_and_axis_from_actuators(cubic, trajectory.q[index])
         deviation = np.linalg.norm(tips - trajectory.tip_position_m[index], axis=1)
-        np.maximum.at(worst, owner, deviation)
-        bad = np.flatnonzero((worst > tolerance) & (ends - starts > 1))
-        if bad.size == 0:
-            return bounds, float(np.max(worst))
-        extra = {int((starts[k] + ends[k]) // 2) for k in bad}
-        bounds = sorted(set(bounds) | extra)
+        worst[first:last] = np.maximum.reduceat(deviation, offsets)
+    return worst
+
+
+def _format_moves(
+    trajectory: Trajectory, index: NDArray[np.intp], decimals: tuple[int, ...]
+) -> list[str]:
+    """The PVT move lines "U<p>:<v> V... B<p>:<v>" at the samples `index` (mm, deg).
+
+    Values that print as zero print without a sign (as `_number` does).
+    """
+    p = _to_user(trajectory.actuators[index])
+    v = _to_user(trajectory.actuator_velocity[index])
+    columns = np.empty((index.size, 2 * len(AXES)))
+    columns[:, 0::2], columns[:, 1::2] = p, v
+    digits = np.repeat(decimals, 2)
+    columns[np.rint(columns * 10.0**digits) == 0.0] = 0.0
+    prefixes = [part for j, axis in enumerate(AXES) for part in ((" " if j else "") + axis, ":")]
+    return format_lines(columns, digits, prefixes)
 
 
 def _number(value: float, decimals: int) -> str:
@@ -220,16 +261,12 @@ def build_motion_program(
     bounds = sorted(set(bounds) | set(changes.tolist()))
     bounds, deviation = _refine(robot, trajectory, bounds, settings.path_tolerance_m)
 
-    user_p = _to_user(trajectory.actuators)
-    user_v = _to_user(trajectory.actuator_velocity)
     decimals = (4, 4, 4, 5, 5)
     mvar = settings.force_variable
+    move_text = _format_moves(trajectory, np.array(bounds[1:]), decimals)
 
     def move(i: int) -> str:
-        return " ".join(
-            f"{axis}{_number(user_p[i, j], decimals[j])}:{_number(user_v[i, j], decimals[j])}"
-            for j, axis in enumerate(AXES)
-        )
+        return move_text[i]
 
     # Split into programs at rest points when one would hold too many lines.
     parts: list[list[str]] = [[]]
@@ -253,7 +290,7 @@ def build_motion_program(
         if duration_ms != current_time:
             lines.append(f"PVT{_number(duration_ms, 4).rstrip('0').rstrip('.')}")
             current_time = duration_ms
-        lines.append(move(i1))
+        lines.append(move(k - 1))
         count += 1
     longest = max(sum(1 for line in part if line[0] == "U") for part in parts)
     if longest > settings.lines_per_program * 1.5:
@@ -274,6 +311,7 @@ def build_motion_program(
         numbers.append(number)
         body += [f"OPEN PROG {number}", "CLEAR", "ABS"]
         if p == 0:
+            user_p = _to_user(trajectory.actuators[:1])
             first = " ".join(
                 f"{axis}{_number(user_p[0, j], decimals[j])}" for j, axis in enumerate(AXES)
             )

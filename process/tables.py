@@ -2,23 +2,21 @@
 
 The servo-rate tables are long (50 000 rows per metre of path at 1 kHz and 20 mm/s), and
 CPython formats a float in ~0.4 us: 1.6 million numbers of the default job's trajectory.csv
-would take 0.65 s. Columns in fixed-point formats ("%.Nf") are therefore formatted by a numba
-kernel (~25 ns a number), in blocks of rows streamed to the file. Its digits are those of
-round-half-even(x * 10^N): the same as Python's "%.Nf" except, rarely, one unit in the last
-place where x * 10^N lies within a rounding error of a half (test: `test_tables.py`). Any
+would take 0.65 s. Columns in fixed-point formats ("%.Nf") are therefore formatted by
+`fixed_point.format_rows` (~25 ns a number), in blocks of rows streamed to the file. Any
 other format (e.g. "%.6e") takes the plain Python path for the whole table.
 """
 
 from __future__ import annotations
 
-import math
 import re
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from numba import njit
+
+from process.fixed_point import format_rows, pack_prefixes
 
 __all__ = ["read_csv_columns", "write_csv_columns"]
 
@@ -78,12 +76,13 @@ def _write_fixed(
     table = np.frombuffer(b"".join(labels), dtype=np.uint8) if labels else np.zeros(0, np.uint8)
     offsets = np.concatenate([[0], np.cumsum([len(b) for b in labels])]).astype(np.int64)
     digits = np.array(decimals, dtype=np.int64)
+    prefixes = pack_prefixes([""] + [","] * (len(numeric) - 1))
     for start in range(0, n, BLOCK_ROWS):
         stop = min(start + BLOCK_ROWS, n)
         block = np.empty((stop - start, len(numeric)))
         for j, column in enumerate(numeric):
             block[:, j] = column[start:stop]
-        stream.write(_format_block(block, digits, table, offsets).tobytes())
+        stream.write(format_rows(block, digits, prefixes, table, offsets).tobytes())
 
 
 def _write_python(stream: Any, columns: Sequence[np.ndarray], formats: Sequence[str]) -> None:
@@ -102,57 +101,6 @@ def _write_python(stream: Any, columns: Sequence[np.ndarray], formats: Sequence[
         )
     if lines:
         stream.write((text + "\n").encode("utf-8"))
-
-
-@njit(cache=True, nogil=True)
-def _format_block(block, decimals, labels, offsets):
-    """The rows of `block` (n x k) as CSV bytes; decimals[j] < 0: a label code."""
-    n, k = block.shape
-    width = 0
-    for j in range(k):
-        width += 24 + max(decimals[j], 0) if decimals[j] >= 0 else 1 + offsets[-1]
-    out = np.empty(n * (width + 1), dtype=np.uint8)
-    digits = np.empty(24, dtype=np.uint8)
-    pos = 0
-    for i in range(n):
-        for j in range(k):
-            if j > 0:
-                out[pos] = 44  # ","
-                pos += 1
-            x = block[i, j]
-            d = decimals[j]
-            if d < 0:
-                code = int(x)
-                for b in range(offsets[code], offsets[code + 1]):
-                    out[pos] = labels[b]
-                    pos += 1
-                continue
-            if x != x:
-                continue  # NaN: an empty cell
-            if math.copysign(1.0, x) < 0.0:
-                out[pos] = 45  # "-", also for -0 (as Python prints it)
-                pos += 1
-                x = -x
-            if math.isinf(x):
-                out[pos], out[pos + 1], out[pos + 2] = 105, 110, 102  # "inf"
-                pos += 3
-                continue
-            m = int(np.rint(x * 10.0**d))
-            count = 0
-            while m > 0 or count <= d:
-                digits[count] = 48 + m % 10
-                m //= 10
-                count += 1
-            # digits holds the number backwards, with at least d + 1 digits.
-            for c in range(count - 1, -1, -1):
-                if c == d - 1:
-                    out[pos] = 46  # "."
-                    pos += 1
-                out[pos] = digits[c]
-                pos += 1
-        out[pos] = 10  # "\n"
-        pos += 1
-    return out[:pos]
 
 
 def read_csv_columns(path: str | Path) -> dict[str, np.ndarray]:
