@@ -1,16 +1,20 @@
-"""The whole job end to end (issue 5's benchmark): the default job and a 10-pass job.
+"""The whole job end to end (issue 5's benchmark): the default job and a 100-pass job.
 
-Prints wall time per stage (planning, force simulation, removal, export, outputs) for each,
-and the ratio of costs to path lengths.
-Run: `.venv/bin/python benchmarks/bench_job.py [passes ...]` (default 1 10).
+Prints wall time per stage (planning, force simulation, removal, export, preview, outputs)
+for each and the ratio of costs to path lengths, run in this process after a first run that
+loads the numba kernels; then the wall time of the command `polishplan run` itself (a new
+process: Python, the imports, the kernels' load from numba's cache, the job).
+Run: `.venv/bin/python benchmarks/bench_job.py [passes ...]` (default 1 100).
 """
 
 from __future__ import annotations
 
+import subprocess
 import sys
 import tempfile
 import time
 import tomllib
+from pathlib import Path
 
 from process.job import DEFAULT_JOB_PATH, parse_job
 from process.job_run import run_job
@@ -20,6 +24,10 @@ def main(passes: list[int]) -> None:
     with DEFAULT_JOB_PATH.open("rb") as stream:
         data = tomllib.load(stream)
     print("end-to-end job benchmark (examples/aluminium_plate.toml)")
+    with tempfile.TemporaryDirectory() as out:
+        start = time.perf_counter()
+        run_job(parse_job(data, str(DEFAULT_JOB_PATH), DEFAULT_JOB_PATH.parent), out)
+        print(f"  first run in this process (kernels loaded): {time.perf_counter() - start:.2f} s")
     rows = []
     for n in passes:
         data["path"]["passes"] = n
@@ -41,8 +49,20 @@ def main(passes: list[int]) -> None:
             f"  cost ratio {n} / {rows[0][0]}: {seconds / rows[0][2]:.1f}x for "
             f"{length / rows[0][1]:.1f}x the length"
         )
+    command = Path(sys.executable).parent / "polishplan"
+    with tempfile.TemporaryDirectory() as out:
+        start = time.perf_counter()
+        subprocess.run([str(command), "run", "--out", out], check=True, capture_output=True)
+        wall = time.perf_counter() - start
+    start = time.perf_counter()
+    imports = "import process.job_run, process.visualization, process.plots"
+    subprocess.run([sys.executable, "-c", imports], check=True)
+    print(
+        f"  `polishplan run` (default job) as a new process: {wall:.2f} s wall, of which "
+        f"{time.perf_counter() - start:.2f} s start Python and import the libraries"
+    )
     print("  target: the default job in <= 3 s (preview included), cost linear in path length")
 
 
 if __name__ == "__main__":
-    main([int(x) for x in sys.argv[1:]] or [1, 10])
+    main([int(x) for x in sys.argv[1:]] or [1, 100])

@@ -196,17 +196,19 @@ class PlanarPath:
 
     def _groups(self, s: FloatArray) -> list[tuple[int, slice | NDArray[np.intp]]]:
         """The samples of each segment (a slice when s is sorted, else indices)."""
+        if s.size > 1 and np.all(s[1:] >= s[:-1]):
+            # Sorted (a time line): each segment's samples are one slice; segment i holds
+            # boundaries[i] <= s < boundaries[i + 1], the first and last also what lies beyond.
+            cuts = np.searchsorted(s, self.boundaries[1:-1], side="left")
+            edges = np.concatenate([[0], cuts, [s.size]])
+            return [
+                (i, slice(int(edges[i]), int(edges[i + 1])))
+                for i in range(len(self.segments))
+                if edges[i + 1] > edges[i]
+            ]
         index = np.clip(
             np.searchsorted(self.boundaries, s, side="right") - 1, 0, len(self.segments) - 1
         )
-        if s.size > 1 and np.all(index[1:] >= index[:-1]):
-            # Sorted by segment (a time line): each segment's samples are one slice.
-            bounds = np.searchsorted(index, np.arange(len(self.segments) + 1))
-            return [
-                (i, slice(bounds[i], bounds[i + 1]))
-                for i in range(len(self.segments))
-                if bounds[i + 1] > bounds[i]
-            ]
         # Group the samples by segment in one sort (a mask per segment would cost
         # samples x segments: quadratic for jobs of many passes).
         order = np.argsort(index, kind="stable")

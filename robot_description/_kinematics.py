@@ -16,7 +16,9 @@ robot can physically take), so "continuity along a path" holds by construction.
 Every kernel is a scalar loop over the poses compiled by numba (one pass over memory, no
 N x 3 x 3 temporaries): the planner evaluates them at every servo sample of hour-long jobs.
 All kernels live in this file: numba's on-disk cache only notices changes to a kernel's own
-file. Inputs are C-contiguous float64 arrays (the callers in `hybrid_robot.py` make sure).
+file. The per-pose helpers are inlined by numba (`inline="always"`): a call that passes arrays
+costs two atomic reference counts per array, which tripled the Newton FK's time. Inputs are
+C-contiguous float64 arrays (the callers in `hybrid_robot.py` make sure).
 """
 
 from __future__ import annotations
@@ -30,10 +32,10 @@ from numpy.typing import NDArray
 FloatArray = NDArray[np.float64]
 
 FK_CONVERGED, FK_NOT_CONVERGED, FK_SINGULAR = 0, 1, 2
-"""Status codes of `solve_joints_from_actuators` per pose."""
+"""Status codes of `solve_from_actuators` per pose."""
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _leg_lengths(origin, base, platform, sa, ca, sb, cb, p, out, row):
     """Leg lengths of one pose into out[row, 0:3]."""
     for k in range(3):
@@ -44,7 +46,7 @@ def _leg_lengths(origin, base, platform, sa, ca, sb, cb, p, out, row):
         out[row, k] = math.sqrt(dx * dx + dy * dy + dz * dz)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _leg_jacobian_one(origin, base, platform, a, b, p, lengths, jac):
     """Leg lengths (3) and d l / d(a, b, p) (3 x 3) of one pose, into lengths and jac."""
     sa, ca, sb, cb = math.sin(a), math.cos(a), math.sin(b), math.cos(b)
@@ -190,75 +192,7 @@ def compute_leg_jacobian(origin, base, platform, q):
     return lengths, jac
 
 
-@njit(cache=True, nogil=True)
-def _newton_one(origin, base, platform, lengths, x0, x1, x2, tolerance, iterations, out, jac):
-    """Newton on one pose's leg equations from (x0, x1, x2) = (a, b, p).
-
-    Returns a, b, p, the final residual [m] and the status. The residual is checked before
-    the Jacobian is formed: a guess that already fits (the verification's case) costs one
-    evaluation of the leg lengths. out: scratch (2 x 3), jac: scratch (3 x 3).
-    """
-    r = out[0]
-    for _ in range(iterations):
-        sa, ca, sb, cb = math.sin(x0), math.cos(x0), math.sin(x1), math.cos(x1)
-        _leg_lengths(origin, base, platform, sa, ca, sb, cb, x2, out, 0)
-        worst = 0.0
-        for k in range(3):
-            r[k] -= lengths[k]
-            worst = max(worst, abs(r[k]))
-        if worst <= tolerance:
-            return x0, x1, x2, worst, FK_CONVERGED
-        _leg_jacobian_one(origin, base, platform, x0, x1, x2, out[1], jac)
-        # Cramer's rule on the 3 x 3 system jac dx = r.
-        c00 = jac[1, 1] * jac[2, 2] - jac[1, 2] * jac[2, 1]
-        c01 = jac[1, 2] * jac[2, 0] - jac[1, 0] * jac[2, 2]
-        c02 = jac[1, 0] * jac[2, 1] - jac[1, 1] * jac[2, 0]
-        det = jac[0, 0] * c00 + jac[0, 1] * c01 + jac[0, 2] * c02
-        if det == 0.0 or not math.isfinite(det):
-            return x0, x1, x2, worst, FK_SINGULAR
-        c10 = jac[0, 2] * jac[2, 1] - jac[0, 1] * jac[2, 2]
-        c11 = jac[0, 0] * jac[2, 2] - jac[0, 2] * jac[2, 0]
-        c12 = jac[0, 1] * jac[2, 0] - jac[0, 0] * jac[2, 1]
-        c20 = jac[0, 1] * jac[1, 2] - jac[0, 2] * jac[1, 1]
-        c21 = jac[0, 2] * jac[1, 0] - jac[0, 0] * jac[1, 2]
-        c22 = jac[0, 0] * jac[1, 1] - jac[0, 1] * jac[1, 0]
-        x0 -= (c00 * r[0] + c10 * r[1] + c20 * r[2]) / det
-        x1 -= (c01 * r[0] + c11 * r[1] + c21 * r[2]) / det
-        x2 -= (c02 * r[0] + c12 * r[1] + c22 * r[2]) / det
-    # The residual after the last step.
-    sa, ca, sb, cb = math.sin(x0), math.cos(x0), math.sin(x1), math.cos(x1)
-    _leg_lengths(origin, base, platform, sa, ca, sb, cb, x2, out, 0)
-    worst = max(abs(r[0] - lengths[0]), abs(r[1] - lengths[1]), abs(r[2] - lengths[2]))
-    return x0, x1, x2, worst, FK_CONVERGED if worst <= tolerance else FK_NOT_CONVERGED
-
-
-@njit(cache=True, nogil=True)
-def solve_joints_from_actuators(origin, base, platform, actuators, guess, tolerance, iterations):
-    """Newton on the leg equations: joints q (N x 5), final residual (N) [m], status (N).
-
-    actuators: N x 5 (legs [m], wrist [rad]); guess: (a, b, p) to start from in its first
-    three columns, N rows or one row for all.
-    Status per pose: FK_CONVERGED, FK_NOT_CONVERGED (residual above tolerance after
-    `iterations` steps) or FK_SINGULAR (a leg Jacobian with zero determinant).
-    """
-    n = actuators.shape[0]
-    q = np.empty((n, 5))
-    residual = np.empty(n)
-    status = np.empty(n, dtype=np.int8)
-    scratch = np.empty((2, 3))
-    jac = np.empty((3, 3))
-    for i in range(n):
-        g = i if guess.shape[0] == n else 0
-        x0, x1, x2, residual[i], status[i] = _newton_one(
-            origin, base, platform, actuators[i], guess[g, 0], guess[g, 1], guess[g, 2],
-            tolerance, iterations, scratch, jac,
-        )  # fmt: skip
-        q[i, 0], q[i, 1], q[i, 2] = x0, x1, x2
-        q[i, 3], q[i, 4] = actuators[i, 3], actuators[i, 4]
-    return q, residual, status
-
-
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _tip_and_axis_one(origin, wrist_offset, tool_length, a, b, p, w1, w2, tip, axis, row):
     """Tool tip and axis of one pose into tip[row], axis[row]."""
     sa, ca, sb, cb = math.sin(a), math.cos(a), math.sin(b), math.cos(b)
@@ -275,31 +209,75 @@ def _tip_and_axis_one(origin, wrist_offset, tool_length, a, b, p, w1, w2, tip, a
 
 
 @njit(cache=True, nogil=True)
-def solve_tip_and_axis_from_actuators(
+def solve_from_actuators(
     origin, wrist_offset, tool_length, base, platform, actuators, guess, tolerance, iterations
 ):
-    """`solve_joints_from_actuators`, then the tool tip and axis: tip, axis, residual, status."""
+    """Newton on the leg equations, then the tool pose: q, tip, axis, residual, status.
+
+    actuators: N x 5 (legs [m], wrist [rad]); guess: (a, b, p) to start from in its first
+    three columns, N rows or one row for all. Returns joints q (N x 5), tool tip (N x 3) [m]
+    and axis (N x 3), the final residual (N) [m] and the status per pose: FK_CONVERGED,
+    FK_NOT_CONVERGED (residual above tolerance after `iterations` steps) or FK_SINGULAR (a leg
+    Jacobian with zero determinant). The residual is checked before the Jacobian is formed: a
+    guess that already fits (the verification's case) costs one evaluation of the legs. (The
+    iteration is written out here, not in a helper: numba compiled it three times slower.)
+    """
     n = actuators.shape[0]
+    q = np.empty((n, 5))
     tip = np.empty((n, 3))
     axis = np.empty((n, 3))
     residual = np.empty(n)
     status = np.empty(n, dtype=np.int8)
-    scratch = np.empty((2, 3))
+    out = np.empty((1, 3))
+    spare = np.empty(3)
     jac = np.empty((3, 3))
     for i in range(n):
         g = i if guess.shape[0] == n else 0
-        x0, x1, x2, residual[i], status[i] = _newton_one(
-            origin, base, platform, actuators[i], guess[g, 0], guess[g, 1], guess[g, 2],
-            tolerance, iterations, scratch, jac,
-        )  # fmt: skip
+        x0, x1, x2 = guess[g, 0], guess[g, 1], guess[g, 2]
+        state = FK_NOT_CONVERGED
+        worst = np.inf
+        for step in range(iterations + 1):
+            sa, ca, sb, cb = math.sin(x0), math.cos(x0), math.sin(x1), math.cos(x1)
+            _leg_lengths(origin, base, platform, sa, ca, sb, cb, x2, out, 0)
+            r0 = out[0, 0] - actuators[i, 0]
+            r1 = out[0, 1] - actuators[i, 1]
+            r2 = out[0, 2] - actuators[i, 2]
+            worst = max(abs(r0), abs(r1), abs(r2))
+            if worst <= tolerance:
+                state = FK_CONVERGED
+                break
+            if step == iterations:
+                break
+            _leg_jacobian_one(origin, base, platform, x0, x1, x2, spare, jac)
+            # Cramer's rule on the 3 x 3 system jac dx = r.
+            c00 = jac[1, 1] * jac[2, 2] - jac[1, 2] * jac[2, 1]
+            c01 = jac[1, 2] * jac[2, 0] - jac[1, 0] * jac[2, 2]
+            c02 = jac[1, 0] * jac[2, 1] - jac[1, 1] * jac[2, 0]
+            det = jac[0, 0] * c00 + jac[0, 1] * c01 + jac[0, 2] * c02
+            if det == 0.0 or not math.isfinite(det):
+                state = FK_SINGULAR
+                break
+            c10 = jac[0, 2] * jac[2, 1] - jac[0, 1] * jac[2, 2]
+            c11 = jac[0, 0] * jac[2, 2] - jac[0, 2] * jac[2, 0]
+            c12 = jac[0, 1] * jac[2, 0] - jac[0, 0] * jac[2, 1]
+            c20 = jac[0, 1] * jac[1, 2] - jac[0, 2] * jac[1, 1]
+            c21 = jac[0, 2] * jac[1, 0] - jac[0, 0] * jac[1, 2]
+            c22 = jac[0, 0] * jac[1, 1] - jac[0, 1] * jac[1, 0]
+            x0 -= (c00 * r0 + c10 * r1 + c20 * r2) / det
+            x1 -= (c01 * r0 + c11 * r1 + c21 * r2) / det
+            x2 -= (c02 * r0 + c12 * r1 + c22 * r2) / det
+        residual[i] = worst
+        status[i] = state
+        q[i, 0], q[i, 1], q[i, 2] = x0, x1, x2
+        q[i, 3], q[i, 4] = actuators[i, 3], actuators[i, 4]
         _tip_and_axis_one(
             origin, wrist_offset, tool_length, x0, x1, x2, actuators[i, 3], actuators[i, 4],
             tip, axis, i,
         )  # fmt: skip
-    return tip, axis, residual, status
+    return q, tip, axis, residual, status
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _symmetric_eigenvalue_extremes(g):
     """Smallest and largest eigenvalue of a symmetric 3 x 3 matrix (Smith's closed form)."""
     off = g[0, 1] ** 2 + g[0, 2] ** 2 + g[1, 2] ** 2
@@ -371,21 +349,30 @@ def compute_singularity_measure(origin, base, platform, wrist_offset, q):
 
 @njit(cache=True, nogil=True)
 def compute_limit_extremes(q, actuators):
-    """Smallest and largest value (7 each) of every position-type limit over the poses."""
+    """Smallest and largest value (7 each) of every position-type limit over the poses.
+
+    The tilt is acos(cos a cos b): its extremes come from those of the cosine product (one
+    arccosine each, not one per pose). A NaN makes its limit's extremes -inf and inf.
+    """
     low = np.full(7, np.inf)
     high = np.full(7, -np.inf)
-    value = np.empty(7)
+    cos_low, cos_high = np.inf, -np.inf
     for i in range(q.shape[0]):
-        value[0] = math.acos(min(max(math.cos(q[i, 0]) * math.cos(q[i, 1]), -1.0), 1.0))
-        value[1] = q[i, 2]
-        for k in range(5):
-            value[2 + k] = actuators[i, k]
-        for k in range(7):
-            # A NaN fails both comparisons: make it show as out of range on both sides.
-            if not (value[k] >= low[k]):
-                low[k] = value[k] if value[k] == value[k] else -np.inf
-            if not (value[k] <= high[k]):
-                high[k] = value[k] if value[k] == value[k] else np.inf
+        c = math.cos(q[i, 0]) * math.cos(q[i, 1])
+        if not (c >= cos_low):
+            cos_low = c if c == c else -np.inf
+        if not (c <= cos_high):
+            cos_high = c if c == c else np.inf
+        for k in range(6):
+            value = q[i, 2] if k == 0 else actuators[i, k - 1]
+            if not (value >= low[k + 1]):
+                low[k + 1] = value if value == value else -np.inf
+            if not (value <= high[k + 1]):
+                high[k + 1] = value if value == value else np.inf
+    if q.shape[0] > 0:
+        nan = not (math.isfinite(cos_low) and math.isfinite(cos_high))
+        low[0] = -np.inf if nan else math.acos(min(max(cos_high, -1.0), 1.0))
+        high[0] = np.inf if nan else math.acos(min(max(cos_low, -1.0), 1.0))
     return low, high
 
 

@@ -253,12 +253,31 @@ class HybridRobot:
         Raises:
             ForwardKinematicsError: Some pose did not converge (names the first one).
         """
+        return self._solve_from_actuators(actuators, q_guess, tolerance_m, max_iterations)[0]
+
+    def _solve_from_actuators(
+        self,
+        actuators: ArrayLike,
+        q_guess: ArrayLike | None,
+        tolerance_m: float,
+        max_iterations: int,
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Joints, tool tips and axes of actuators a (see `compute_joints_from_actuators`)."""
         a, guess = self._newton_start(actuators, q_guess)
-        q, residual, status = kin.solve_joints_from_actuators(
-            self._origin, self._base, self._platform, a, guess, tolerance_m, max_iterations
+        g = self.geometry
+        q, tip, axis, residual, status = kin.solve_from_actuators(
+            self._origin,
+            g.wrist_offset_m,
+            g.tool_length_m,
+            self._base,
+            self._platform,
+            a,
+            guess,
+            tolerance_m,
+            max_iterations,
         )
         _raise_unless_converged(a, residual, status, tolerance_m, max_iterations)
-        return q
+        return q, tip, axis
 
     def _newton_start(
         self, actuators: ArrayLike, q_guess: ArrayLike | None
@@ -299,20 +318,7 @@ class HybridRobot:
 
         Same iteration and errors as `compute_joints_from_actuators`.
         """
-        a, guess = self._newton_start(actuators, q_guess)
-        g = self.geometry
-        tip, axis, residual, status = kin.solve_tip_and_axis_from_actuators(
-            self._origin,
-            g.wrist_offset_m,
-            g.tool_length_m,
-            self._base,
-            self._platform,
-            a,
-            guess,
-            tolerance_m,
-            max_iterations,
-        )
-        _raise_unless_converged(a, residual, status, tolerance_m, max_iterations)
+        _, tip, axis = self._solve_from_actuators(actuators, q_guess, tolerance_m, max_iterations)
         return tip, axis
 
     # ---- Jacobians ----------------------------------------------------------------------

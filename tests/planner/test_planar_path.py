@@ -77,3 +77,20 @@ def test_laps_passes_and_direction() -> None:
 def test_bad_paths(kwargs: dict, pattern: str) -> None:
     with pytest.raises(PathError, match=pattern):
         build_circle_line_circle(CircleLineCircleParams(**kwargs))
+
+
+def test_sorted_and_unsorted_samples_evaluate_alike() -> None:
+    # Sorted input takes the slice-per-segment path, any other order the sort: same values,
+    # also exactly at and around the joints between segments.
+    path = build_circle_line_circle(CircleLineCircleParams(passes=3))
+    rng = np.random.default_rng(0)
+    joints = path.boundaries
+    s = np.sort(
+        np.concatenate(
+            [rng.uniform(-0.01, path.length + 0.01, 5000), joints, joints + 1e-12, joints - 1e-12]
+        )
+    )
+    shuffled = rng.permutation(s.size)
+    for ordered, unordered in zip(path.evaluate(s), path.evaluate(s[shuffled]), strict=True):
+        np.testing.assert_array_equal(ordered[shuffled], unordered)
+    np.testing.assert_array_equal(path.points(s), path.evaluate(s)[0])

@@ -236,3 +236,20 @@ def test_unreachable_check_can_be_skipped() -> None:
 def test_fk_from_impossible_leg_lengths_raises() -> None:
     with pytest.raises(ForwardKinematicsError, match=r"pose 0 \(legs \[0\.05, 0\.05, 0\.05\] m\)"):
         ROBOT.compute_joints_from_actuators([0.05, 0.05, 0.05, 0.0, 0.0])
+
+
+def test_limit_extremes_in_one_pass_equal_those_of_every_value() -> None:
+    from robot_description import _kinematics as kin
+
+    rng = np.random.default_rng(2)
+    q = rng.uniform(ROBOT.joint_lower, ROBOT.joint_upper, size=(2000, 5))
+    actuators = ROBOT.compute_actuators(q)
+    low, high = kin.compute_limit_extremes(q, actuators)
+    values = kin.compute_limit_values(q, actuators)  # tilt, extension, legs, wrist per pose
+    np.testing.assert_array_equal(low, values.min(axis=0))
+    np.testing.assert_array_equal(high, values.max(axis=0))
+    q[7, 1] = np.nan  # a NaN must show as out of range, not vanish from the extremes
+    actuators[9, 2] = np.nan
+    low, high = kin.compute_limit_extremes(q, actuators)
+    assert low[0] == -np.inf and high[0] == np.inf
+    assert low[4] == -np.inf and high[4] == np.inf
