@@ -100,3 +100,28 @@ def compute_pose_errors(tip, axis, planned_tip, planned_axis):
         if worst_key != worst_key:
             worst_axis = np.nan
     return worst_tip, tip_row, worst_axis, axis_row
+
+
+@njit(cache=True, nogil=True)
+def sample_time_law(t_grid, s_grid, sd_grid, t):
+    """s, ds/dt, d2s/dt2 at times t of a law with constant path acceleration between grid points.
+
+    t is clipped to [t_grid[0], t_grid[-1]]; non-decreasing t is one pass over the grid.
+    """
+    n, m = t.size, t_grid.size
+    s = np.empty(n)
+    sd = np.empty(n)
+    sdd = np.empty(n)
+    j = 0
+    for i in range(n):
+        ti = min(max(t[i], t_grid[0]), t_grid[m - 1])
+        while j < m - 2 and ti >= t_grid[j + 1]:
+            j += 1
+        while j > 0 and ti < t_grid[j]:
+            j -= 1
+        accel = (sd_grid[j + 1] ** 2 - sd_grid[j] ** 2) / (2.0 * (s_grid[j + 1] - s_grid[j]))
+        tau = ti - t_grid[j]
+        sd[i] = max(sd_grid[j] + accel * tau, 0.0)
+        s[i] = min(s_grid[j] + sd_grid[j] * tau + 0.5 * accel * tau * tau, s_grid[m - 1])
+        sdd[i] = accel
+    return s, sd, sdd

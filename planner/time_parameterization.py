@@ -20,6 +20,7 @@ from numpy.typing import NDArray
 from toppra.algorithm.algorithm import ParameterizationReturnCode
 from toppra.interpolator import AbstractGeometricPath
 
+from planner._kernels import sample_time_law
 from planner.exceptions import TimeParameterizationError
 
 __all__ = ["FeedCapConstraint", "TimeLaw", "compute_time_law", "time_law_from_speeds"]
@@ -90,14 +91,9 @@ class TimeLaw(NamedTuple):
 
     def sample(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """s [m], ds/dt [m/s], d2s/dt2 [m/s^2] at times t [s] in [0, duration]."""
-        t = np.clip(np.asarray(t, dtype=float), 0.0, self.t_grid[-1])
-        i = np.clip(np.searchsorted(self.t_grid, t, side="right") - 1, 0, self.s_grid.size - 2)
-        ds = np.diff(self.s_grid)
-        accel = (self.sd_grid[1:] ** 2 - self.sd_grid[:-1] ** 2) / (2.0 * ds)
-        tau = t - self.t_grid[i]
-        sd = self.sd_grid[i] + accel[i] * tau
-        s = self.s_grid[i] + self.sd_grid[i] * tau + 0.5 * accel[i] * tau**2
-        return np.minimum(s, self.s_grid[-1]), np.maximum(sd, 0.0), accel[i]
+        return sample_time_law(
+            self.t_grid, self.s_grid, self.sd_grid, np.ascontiguousarray(t, dtype=float)
+        )
 
 
 def compute_time_law(

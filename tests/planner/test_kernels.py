@@ -62,3 +62,25 @@ def test_rates_follow_the_chain_rule_on_a_quadratic() -> None:
     np.testing.assert_allclose(
         acceleration, (2 * 0.09 + 2 * s * -0.1)[:, None] * np.ones(5), atol=1e-15
     )
+
+
+def test_time_law_samples_follow_constant_acceleration_between_grid_points() -> None:
+    from planner.time_parameterization import time_law_from_speeds
+
+    s = np.array([0.0, 0.001, 0.002, 0.01, 0.5, 0.51])
+    sd = np.array([0.0, 0.01, 0.02, 0.02, 0.02, 0.0])
+    law = time_law_from_speeds(s, sd)
+    t = np.linspace(-1.0, law.duration_s + 1.0, 10001)  # beyond both ends: clipped
+    position, speed, acceleration = law.sample(t)
+    tc = np.clip(t, 0.0, law.duration_s)
+    i = np.clip(np.searchsorted(law.t_grid, tc, side="right") - 1, 0, s.size - 2)
+    accel = (sd[1:] ** 2 - sd[:-1] ** 2) / (2 * np.diff(s))
+    tau = tc - law.t_grid[i]
+    np.testing.assert_allclose(position, s[i] + sd[i] * tau + 0.5 * accel[i] * tau**2, atol=1e-15)
+    np.testing.assert_allclose(speed, np.maximum(sd[i] + accel[i] * tau, 0.0), atol=1e-15)
+    np.testing.assert_array_equal(acceleration, accel[i])
+    assert position[0] == 0.0 and position[-1] == s[-1] and abs(speed[-1]) < 1e-15
+    # Any order of t gives the same samples.
+    backwards = law.sample(t[::-1].copy())
+    for forward, reverse in zip((position, speed, acceleration), backwards, strict=True):
+        np.testing.assert_array_equal(forward, reverse[::-1])
