@@ -1,14 +1,15 @@
-"""The polishing time law: the commanded feed where the limits allow it, toppra elsewhere.
+"""The polishing time law: the feed cap itself where the limits allow it, toppra elsewhere.
 
-Polishing asks for a constant feed, so the time law's speed cap is the feed (with smooth ramps
-from and to rest at the ends). Where the feed, held constant, keeps every actuator's speed and
-acceleration under `FREE_MARGIN` of its limit, the fastest law is the cap itself: toppra's
-answer there is the cap, at a cost of ~0.05 s per metre of path. So toppra solves only the
-windows that need it: the two ramps and every stretch where some limit binds, each widened
-until toppra can join it to the constant feed at both ends (a window that cannot decelerate
-in time is widened again, up to the whole path). The result is the time-optimal law under the
-cap: the pieces toppra solves are optimal with the feed at their ends, and nothing can be
-faster than the cap elsewhere.
+Polishing asks for a constant feed, so the time law's speed cap is the commanded feed, with
+smooth ramps from and to rest at the ends. Wherever the cap itself, taken as the law, keeps
+every actuator's speed and acceleration under `FREE_MARGIN` of its limit, it is the fastest
+law there: nothing may be faster than the cap. The check is toppra's own discretised problem
+(speed at each grid point; acceleration a' s'' + a'' s'^2 at both ends of each interval, with
+s'' constant on it), so toppra would return the cap there too, at ~0.05 s per metre of path
+and a 1.1 s import. toppra solves only the windows where some limit binds, each widened until
+it can join the cap at both ends (a window that cannot slow down in time is widened again, up
+to the whole path). The law is time-optimal under the cap; the planner still checks every
+servo sample afterwards.
 """
 
 from __future__ import annotations
@@ -68,13 +69,9 @@ def compute_feed_time_law(
         TimeParameterizationError: toppra found no feasible law even on the whole path.
     """
     grid = np.asarray(gridpoints, dtype=float)
-    cap = np.asarray(feed_cap(grid), dtype=float)
+    cap = np.minimum(np.asarray(feed_cap(grid), dtype=float), feed_m_s)
     d1, d2 = path(grid, 1), path(grid, 2)
-    use = np.maximum(
-        np.max(np.abs(d1) / velocity_limit, axis=1) * feed_m_s,
-        np.max(np.abs(d2) / acceleration_limit, axis=1) * feed_m_s**2,
-    )
-    bound = (use > FREE_MARGIN) | (cap < feed_m_s)
+    bound = ~_cap_is_feasible(grid, cap, d1, d2, velocity_limit, acceleration_limit)
     n = grid.size
 
     def solve(first: int, last: int) -> TimeLaw:
@@ -84,22 +81,45 @@ def compute_feed_time_law(
             velocity_limit,
             acceleration_limit,
             feed_cap,
-            sd_start=0.0 if first == 0 else feed_m_s,
-            sd_end=0.0 if last == n - 1 else feed_m_s,
+            sd_start=float(cap[first]),
+            sd_end=float(cap[last]),
         )
 
     widen = WIDENING_M
     while True:
-        windows = _windows(bound, grid, widen)
+        windows = _windows(bound, grid, widen) if np.any(bound) else []
         try:
             laws = [solve(first, last) for first, last in windows]
             break
         except TimeParameterizationError:
             if windows == [[0, n - 1]]:
                 raise
-            # Some window is too short to slow down from the feed in time: widen them all.
+            # Some window is too short to slow down from the cap in time: widen them all.
             widen *= 2.0
-    s = np.concatenate([law.s_grid for law in laws])
-    sd = np.concatenate([law.sd_grid for law in laws])
-    stretches = [(float(law.s_grid[0]), float(law.s_grid[-1])) for law in laws]
-    return time_law_from_speeds(s, sd), stretches
+    speed = cap.copy()
+    for (first, last), law in zip(windows, laws, strict=True):
+        speed[first : last + 1] = law.sd_grid
+    stretches = [(float(grid[first]), float(grid[last])) for first, last in windows]
+    return time_law_from_speeds(grid, speed), stretches
+
+
+def _cap_is_feasible(
+    grid: FloatArray,
+    cap: FloatArray,
+    d1: FloatArray,
+    d2: FloatArray,
+    velocity_limit: FloatArray,
+    acceleration_limit: FloatArray,
+) -> NDArray[np.bool_]:
+    """Grid points where the cap, as the law, uses at most FREE_MARGIN of every limit."""
+    x = cap**2
+    u = np.diff(x) / (2.0 * np.diff(grid))  # s'' on each interval
+    speed_ok = np.all(np.abs(d1) * cap[:, None] <= FREE_MARGIN * velocity_limit, axis=1)
+    limit = FREE_MARGIN * acceleration_limit
+    at_start = np.abs(d1[:-1] * u[:, None] + d2[:-1] * x[:-1, None]) <= limit
+    at_end = np.abs(d1[1:] * u[:, None] + d2[1:] * x[1:, None]) <= limit
+    interval_ok = np.all(at_start & at_end, axis=1)
+    ok = speed_ok.copy()
+    ok[:-1] &= interval_ok
+    ok[1:] &= interval_ok
+    return ok

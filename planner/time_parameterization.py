@@ -4,77 +4,91 @@ toppra finds the fastest s(t) along a path subject to the actuators' velocity an
 limits; a custom constraint caps the tool's feed (ds/dt, s the tip's arc length) at the
 commanded feed, with smooth ramps at both ends so that the segment starts and ends at rest
 with zero acceleration. toppra enforces limits at its grid points only: the planner checks
-every servo sample afterwards (`planner.verification`).
+every servo sample afterwards (`verify_trajectory`). toppra is imported on first use (it takes
+~1.1 s, with matplotlib.pyplot and scipy.interpolate): a job whose limits never bind does not
+need it (`feed_time_law.py`).
 """
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
+from types import SimpleNamespace
 from typing import NamedTuple
 
 import numpy as np
-import toppra
-import toppra.algorithm
-import toppra.constraint
 from numpy.typing import NDArray
-from toppra.algorithm.algorithm import ParameterizationReturnCode
-from toppra.interpolator import AbstractGeometricPath
 
 from planner._kernels import sample_time_law
 from planner.exceptions import TimeParameterizationError
 
-__all__ = ["FeedCapConstraint", "TimeLaw", "compute_time_law", "time_law_from_speeds"]
+__all__ = ["TimeLaw", "compute_time_law", "time_law_from_speeds"]
 
 FloatArray = NDArray[np.float64]
-toppra.setup_logging("ERROR")  # failures become our errors; retries are expected
 
 
-class _FunctionPath(AbstractGeometricPath):
-    """A toppra path over [start, end] evaluated by `function(s, order)` (order 0, 1, 2)."""
+@functools.cache
+def _toppra() -> SimpleNamespace:
+    """toppra, and our path and feed-cap classes built on it (imported on first use)."""
+    import toppra
+    import toppra.algorithm
+    import toppra.constraint
+    from toppra.algorithm.algorithm import ParameterizationReturnCode
+    from toppra.interpolator import AbstractGeometricPath
 
-    def __init__(
-        self, function: Callable[[FloatArray, int], FloatArray], start: float, end: float, dof: int
-    ):
-        self._function = function
-        self._interval = np.array([start, end])
-        self._dof = dof
+    toppra.setup_logging("ERROR")  # failures become our errors; retries are expected
 
-    def __call__(self, path_positions: float | FloatArray, order: int = 0) -> FloatArray:
-        s = np.atleast_1d(np.asarray(path_positions, dtype=float))
-        values = self._function(s, order)
-        return values[0] if np.ndim(path_positions) == 0 else values
+    class FunctionPath(AbstractGeometricPath):
+        """A toppra path over [start, end] evaluated by `function(s, order)` (0, 1, 2)."""
 
-    @property
-    def dof(self) -> int:
-        return self._dof
+        def __init__(
+            self,
+            function: Callable[[FloatArray, int], FloatArray],
+            start: float,
+            end: float,
+            dof: int,
+        ):
+            self._function = function
+            self._interval = np.array([start, end])
+            self._dof = dof
 
-    @property
-    def path_interval(self) -> FloatArray:
-        return self._interval
+        def __call__(self, path_positions: float | FloatArray, order: int = 0) -> FloatArray:
+            s = np.atleast_1d(np.asarray(path_positions, dtype=float))
+            values = self._function(s, order)
+            return values[0] if np.ndim(path_positions) == 0 else values
 
-    @property
-    def waypoints(self) -> None:
-        return None
+        @property
+        def dof(self) -> int:
+            return self._dof
 
+        @property
+        def path_interval(self) -> FloatArray:
+            return self._interval
 
-class FeedCapConstraint(toppra.constraint.LinearConstraint):
-    """ds/dt <= cap(s): a bound on x = (ds/dt)^2 at each grid point.
+        @property
+        def waypoints(self) -> None:
+            return None
 
-    Args:
-        cap: Largest path speed at each s [m/s] (vectorised).
-        dof: The path's dimension.
-    """
+    class FeedCapConstraint(toppra.constraint.LinearConstraint):
+        """ds/dt <= cap(s): a bound on x = (ds/dt)^2 at each grid point."""
 
-    def __init__(self, cap: Callable[[FloatArray], FloatArray], dof: int) -> None:
-        super().__init__()
-        self.cap = cap
-        self.dof = dof
-        self._format_string = "    Feed cap\n"
+        def __init__(self, cap: Callable[[FloatArray], FloatArray], dof: int) -> None:
+            super().__init__()
+            self.cap = cap
+            self.dof = dof
+            self._format_string = "    Feed cap\n"
 
-    def compute_constraint_params(self, path, gridpoints):
-        xbound = np.zeros((len(gridpoints), 2))
-        xbound[:, 1] = np.asarray(self.cap(np.asarray(gridpoints)), dtype=float) ** 2
-        return None, None, None, None, None, None, xbound
+        def compute_constraint_params(self, path, gridpoints):
+            xbound = np.zeros((len(gridpoints), 2))
+            xbound[:, 1] = np.asarray(self.cap(np.asarray(gridpoints)), dtype=float) ** 2
+            return None, None, None, None, None, None, xbound
+
+    return SimpleNamespace(
+        module=toppra,
+        FunctionPath=FunctionPath,
+        FeedCapConstraint=FeedCapConstraint,
+        ReturnCode=ParameterizationReturnCode,
+    )
 
 
 class TimeLaw(NamedTuple):
@@ -123,17 +137,19 @@ def compute_time_law(
     """
     dof = int(np.size(velocity_limit))
     s = np.asarray(gridpoints, dtype=float)
+    backend = _toppra()
+    toppra = backend.module
     try:
         constraints = [
             toppra.constraint.JointVelocityConstraint(np.asarray(velocity_limit, dtype=float)),
             toppra.constraint.JointAccelerationConstraint(
                 np.asarray(acceleration_limit, dtype=float)
             ),
-            FeedCapConstraint(feed_cap, dof),
+            backend.FeedCapConstraint(feed_cap, dof),
         ]
         algorithm = toppra.algorithm.TOPPRA(
             constraints,
-            _FunctionPath(path, float(s[0]), float(s[-1]), dof),
+            backend.FunctionPath(path, float(s[0]), float(s[-1]), dof),
             gridpoints=s,
             solver_wrapper="seidel",
         )
@@ -141,7 +157,7 @@ def compute_time_law(
     except Exception as exc:  # toppra raises bare ValueError/AssertionError on bad input
         raise TimeParameterizationError(f"toppra failed: {exc}") from exc
     data = algorithm.problem_data
-    if data.return_code != ParameterizationReturnCode.Ok or data.sd_vec is None:
+    if data.return_code != backend.ReturnCode.Ok or data.sd_vec is None:
         raise TimeParameterizationError(
             f"toppra found no feasible time law ({data.return_code}) on s = [{s[0]:.4f}, "
             f"{s[-1]:.4f}] m from ds/dt = {sd_start:g} to {sd_end:g} m/s: the limits cannot "
@@ -164,7 +180,7 @@ def time_law_from_speeds(s: FloatArray, sd: FloatArray) -> TimeLaw:
     if np.any(mean <= 0.0):
         i = int(np.argmax(mean <= 0.0))
         raise TimeParameterizationError(
-            f"toppra's time law stops inside the path at s = {s[i]:.4f} m (zero speed)"
+            f"the time law stops inside the path at s = {s[i]:.4f} m (zero speed)"
         )
     t = np.concatenate([[0.0], np.cumsum(2.0 * ds / mean)])
     return TimeLaw(s, sd, t)

@@ -9,11 +9,10 @@ dense ray-cast samples on a mesh.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.interpolate import CubicSpline
 
 from planner.planar_path import PlanarPath
 from planner.workpiece import MeshWorkpiece, Workpiece
@@ -51,8 +50,10 @@ class ToolPath:
         self._s_table = np.concatenate([[0.0], np.cumsum(steps)])
         self._planar_table = s_planar
         self.length = float(self._s_table[-1])
-        self._spline: tuple[CubicSpline, CubicSpline] | None = None
+        self._spline: tuple[Any, Any] | None = None
         if isinstance(workpiece, MeshWorkpiece):
+            from scipy.interpolate import CubicSpline  # 0.3 s to import: meshes only
+
             self._spline = (
                 CubicSpline(self._s_table, surface.points_m),
                 CubicSpline(self._s_table, surface.normals),

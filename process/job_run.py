@@ -34,7 +34,6 @@ from process.background import BackgroundTask
 from process.force_csv import write_force_csv
 from process.job import Job
 from process.motion_program import build_motion_program
-from process.plots import plot_force, plot_removal, plot_trajectory
 from process.removal import PlanetaryHead, RemovalMap, compute_removal_map
 from process.staged_output import StagedOutput
 from process.tables import write_csv_columns
@@ -128,7 +127,7 @@ def run_job(job: Job, out_dir: str | Path, progress: Progress | None = None) -> 
     timings: dict[str, float] = {}
     start = time.perf_counter()
 
-    say("planning: path, IK, toppra, approach and retract, verification")
+    say("planning: path, IK, time law, approach and retract, verification")
     clock = time.perf_counter()
     robot = HybridRobot(job.geometry) if job.geometry_path else HybridRobot()
     path = ToolPath(build_circle_line_circle(job.path), job.workpiece)
@@ -242,7 +241,13 @@ def _write_plots(
     removal: RemovalMap,
     directory: Path,
 ) -> None:
-    """removal.png, force.png and trajectory.png into `directory`."""
+    """removal.png, force.png and trajectory.png into `directory`.
+
+    Runs in the plotting child (`BackgroundTask`), which imports matplotlib (0.5 s) itself:
+    the run's own process never needs it.
+    """
+    from process.plots import plot_force, plot_removal, plot_trajectory
+
     g = job.geometry
     plot_removal(
         removal.u_m,

@@ -30,6 +30,7 @@ import numpy as np
 import pinocchio as pin
 import umsgpack
 from numpy.typing import NDArray
+from PIL import Image, ImageDraw, ImageFont
 from scipy.spatial.transform import Rotation
 
 from planner import Trajectory, Workpiece
@@ -156,21 +157,28 @@ def _leg_transforms(base: FloatArray, platform: FloatArray) -> FloatArray:
 
 
 def _colour_bar_png(desired_N: float) -> bytes:
-    import matplotlib
+    """The legend: the force colour scale over desired +- FORCE_SPAN_N, 400 x 100 px PNG.
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(4.0, 1.0), dpi=100)
-    forces = np.linspace(desired_N - FORCE_SPAN_N, desired_N + FORCE_SPAN_N, 256)
-    colours = compute_force_colours(forces, np.full(256, desired_N))
-    ax.imshow(colours[None, :, :], aspect="auto", extent=(forces[0], forces[-1], 0, 1))
-    ax.set_yticks([])
-    ax.set_xlabel("contact force [N]")
-    fig.tight_layout()
+    Drawn with Pillow (matplotlib would cost the run its 0.5 s import: the run's plots are
+    drawn in a child process, `background.py`).
+    """
+    width, height, left, right, top, bottom = 400, 100, 20, 380, 12, 52
+    image = Image.new("RGB", (width, height), "white")
+    draw = ImageDraw.Draw(image)
+    forces = np.linspace(desired_N - FORCE_SPAN_N, desired_N + FORCE_SPAN_N, right - left)
+    colours = compute_force_colours(forces, np.full(forces.size, desired_N))
+    strip = np.repeat(np.round(255 * colours).astype(np.uint8)[None, :, :], bottom - top, axis=0)
+    image.paste(Image.fromarray(strip, "RGB"), (left, top))
+    draw.rectangle((left - 1, top - 1, right, bottom), outline="black")
+    font = ImageFont.load_default(size=13)
+    for step in range(-2, 3):
+        force = desired_N + step * FORCE_SPAN_N / 2
+        x = left + (right - left - 1) * (step + 2) / 4
+        draw.line((x, bottom, x, bottom + 5), fill="black")
+        draw.text((x, bottom + 7), f"{force:g}", fill="black", font=font, anchor="ma")
+    draw.text((width / 2, height - 4), "contact force [N]", fill="black", font=font, anchor="md")
     buffer = io.BytesIO()
-    fig.savefig(buffer, format="png")
-    plt.close(fig)
+    image.save(buffer, format="PNG")
     return buffer.getvalue()
 
 

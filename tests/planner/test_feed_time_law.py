@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
@@ -66,13 +69,26 @@ def test_same_law_as_toppra_on_the_whole_path(
     assert np.all(np.abs(d1) * law.sd_grid[:, None] <= vlim * (1 + 1e-6))
 
 
-def test_toppra_solves_only_the_ramps_when_no_limit_binds() -> None:
+def test_no_toppra_where_no_limit_binds() -> None:
     actuator_path, grid, cap = _setup(FlatPlate())
     law, stretches = compute_feed_time_law(
         actuator_path, grid, G.actuator_velocity_limit, G.actuator_acceleration_limit, FEED, cap
     )
-    assert len(stretches) == 2
-    assert stretches[0][0] == 0.0 and stretches[-1][1] == pytest.approx(grid[-1])
-    assert sum(end - start for start, end in stretches) < 0.03  # two 5 mm ramps, widened
-    middle = (law.s_grid > 0.02) & (law.s_grid < grid[-1] - 0.02)
-    np.testing.assert_array_equal(law.sd_grid[middle], FEED)
+    assert stretches == []  # the default path: the cap is the law, ramps included
+    np.testing.assert_array_equal(law.s_grid, grid)
+    np.testing.assert_allclose(law.sd_grid, cap(grid), rtol=1e-15, atol=0)
+
+
+def test_a_default_plan_does_not_import_toppra() -> None:
+    code = (
+        "import sys\n"
+        "from planner import CircleLineCircleParams, FlatPlate, ToolPath, "
+        "build_circle_line_circle, plan_polishing\n"
+        "from robot_description import HybridRobot\n"
+        "path = ToolPath(build_circle_line_circle(CircleLineCircleParams()), FlatPlate())\n"
+        "plan_polishing(HybridRobot(), path)\n"
+        "print('toppra' in sys.modules)\n"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip() == "False"
