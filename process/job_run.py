@@ -34,6 +34,7 @@ from process.background import BackgroundTask
 from process.force_csv import write_force_csv
 from process.job import Job
 from process.motion_program import build_motion_program
+from process.plots import plot_force, plot_removal, plot_trajectory
 from process.removal import PlanetaryHead, RemovalMap, compute_removal_map
 from process.staged_output import StagedOutput
 from process.tables import write_csv_columns
@@ -243,11 +244,9 @@ def _write_plots(
 ) -> None:
     """removal.png, force.png and trajectory.png into `directory`.
 
-    Runs in the plotting child (`BackgroundTask`), which imports matplotlib (0.5 s) itself:
-    the run's own process never needs it.
+    Runs in the plotting child (`BackgroundTask`). matplotlib is imported by this module, not
+    in the child: a child that imported it (0.6 s) would be the run's critical path.
     """
-    from process.plots import plot_force, plot_removal, plot_trajectory
-
     g = job.geometry
     plot_removal(
         removal.u_m,
