@@ -25,14 +25,41 @@ class JerkLimitedMotion:
         self._trajectory = trajectory
         self.dof = dof
         self.duration_s = float(trajectory.duration)
+        # Each axis's profile: seven phases of constant jerk (durations t, jerks j, and the
+        # state a, v, p at each phase's start), no brake or pre-acceleration from rest.
+        profiles = trajectory.profiles[0]
+        self._phases = None
+        if all(p.brake.duration == 0.0 and p.accel.duration == 0.0 for p in profiles):
+            self._phases = [
+                (
+                    np.concatenate([[0.0], np.cumsum(p.t)]),
+                    np.asarray(p.j, dtype=float),
+                    np.asarray(p.a, dtype=float),
+                    np.asarray(p.v, dtype=float),
+                    np.asarray(p.p, dtype=float),
+                )
+                for p in profiles
+            ]
 
     def sample(self, t: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """Positions, velocities, accelerations (N x dof) at times t [s] (clipped to the move)."""
+        """Positions, velocities, accelerations (N x dof) at times t [s] (clipped to the move).
+
+        Evaluated from ruckig's phases, vectorised (test: equal to ruckig's `at_time`).
+        """
         times = np.clip(np.atleast_1d(np.asarray(t, dtype=float)), 0.0, self.duration_s)
         out = np.empty((3, times.size, self.dof))
-        for k, time in enumerate(times):
-            p, v, a = self._trajectory.at_time(float(time))
-            out[0, k], out[1, k], out[2, k] = p, v, a
+        if self._phases is None:
+            for k, time in enumerate(times):
+                p, v, a = self._trajectory.at_time(float(time))
+                out[0, k], out[1, k], out[2, k] = p, v, a
+            return out[0], out[1], out[2]
+        for axis, (starts, j, a, v, p) in enumerate(self._phases):
+            k = np.clip(np.searchsorted(starts, times, side="right") - 1, 0, j.size - 1)
+            tau = np.minimum(times - starts[k], starts[k + 1] - starts[k])
+            jk, ak, vk = j[k], a[k], v[k]
+            out[0, :, axis] = p[k] + tau * (vk + tau * (ak / 2 + tau * jk / 6))
+            out[1, :, axis] = vk + tau * (ak + tau * jk / 2)
+            out[2, :, axis] = ak + tau * jk
         return out[0], out[1], out[2]
 
 

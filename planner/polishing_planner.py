@@ -466,8 +466,11 @@ def verify_trajectory(
     # The tip and axis reached by the actuators (forward kinematics) against the path.
     polish = np.flatnonzero(trajectory.segment == SEGMENTS.index("polish"))
 
+    contiguous = polish.size > 0 and polish[-1] - polish[0] + 1 == polish.size
+
     def pose_errors(first: int, last: int) -> tuple[float, int, float, int]:
-        rows = polish[first:last]
+        # Row slices (views) where the polishing samples are one block, as the planner's are.
+        rows = slice(polish[0] + first, polish[0] + last) if contiguous else polish[first:last]
         reached_tip, reached_axis = robot.compute_tip_and_axis_from_actuators(
             trajectory.actuators[rows], trajectory.q[rows]
         )
@@ -475,7 +478,7 @@ def verify_trajectory(
         tip_e, tip_k, axis_e, axis_k = compute_pose_errors(
             reached_tip, reached_axis, planned.tip_position_m, planned.tool_axis
         )
-        return tip_e, int(rows[tip_k]), axis_e, int(rows[axis_k])
+        return tip_e, int(polish[first + tip_k]), axis_e, int(polish[first + axis_k])
 
     tip_error, axis_error, tip_row, axis_row = 0.0, 0.0, 0, 0
     for tip_e, tip_k, axis_e, axis_k in _for_each_chunk(polish.size, pose_errors):

@@ -191,8 +191,11 @@ class FlatPlate(Workpiece):
         return 0.5 * self.diameter_m
 
     def project_local(self, uv: FloatArray) -> tuple[FloatArray, FloatArray]:
-        points = np.column_stack([uv, np.zeros(uv.shape[0])])
-        return points, np.tile([0.0, 0.0, 1.0], (uv.shape[0], 1))
+        points = np.zeros((uv.shape[0], 3))
+        points[:, :2] = uv
+        normals = np.zeros((uv.shape[0], 3))
+        normals[:, 2] = 1.0
+        return points, normals
 
     def _intersect_local(self, p: FloatArray, d: FloatArray) -> FloatArray:
         with np.errstate(divide="ignore", invalid="ignore"):
