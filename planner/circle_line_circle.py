@@ -28,6 +28,9 @@ class CircleLineCircleParams:
         laps: Full turns on each circle per pass.
         passes: Repetitions; between passes the line is run back to the first circle.
         blend_radius_m: Distance from each corner where its G2 blend begins [m].
+        rest_between_passes: Stop at the middle of each line back to the first circle: a
+            rest point per pass, where a long job's program can be split into several PROG
+            numbers (each must start and end at rest). The stop dwells: more removal there.
     """
 
     outer_radius_m: float = 0.150
@@ -39,6 +42,7 @@ class CircleLineCircleParams:
     laps: int = 1
     passes: int = 1
     blend_radius_m: float = 0.010
+    rest_between_passes: bool = False
 
     def __post_init__(self) -> None:
         check_number("path.outer_radius_m", self.outer_radius_m, 0.0, 10.0, "m", low_open=True)
@@ -54,6 +58,10 @@ class CircleLineCircleParams:
         if self.direction not in DIRECTIONS:
             raise PathError(
                 f"path.direction = {self.direction!r}: must be one of {list(DIRECTIONS)}"
+            )
+        if not isinstance(self.rest_between_passes, bool):
+            raise PathError(
+                f"path.rest_between_passes = {self.rest_between_passes!r}: must be true or false"
             )
         for key in ("laps", "passes"):
             value = getattr(self, key)
@@ -93,4 +101,12 @@ def build_circle_line_circle(params: CircleLineCircleParams) -> PlanarPath:
         segments += [outer, Line(a, b, "line in"), inner]
         if k < p.passes - 1:
             segments.append(Line(b, a, "line out"))
-    return PlanarPath(blend_corners(segments, p.blend_radius_m))
+    blended = blend_corners(segments, p.blend_radius_m)
+    rest: list[float] = []
+    if p.rest_between_passes:
+        start = 0.0
+        for segment in blended:
+            if segment.label == "line out":
+                rest.append(start + 0.5 * segment.length)
+            start += segment.length
+    return PlanarPath(blended, tuple(rest))

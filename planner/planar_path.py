@@ -176,9 +176,11 @@ class PlanarPath:
 
     Args:
         segments: The chain; each starts where the previous ends (checked to 1 nm).
+        rest_points: Planar arc lengths strictly inside the path where the tool comes to
+            rest (the planner stops there; the exporter may split programs there) [m].
     """
 
-    def __init__(self, segments: list[Segment]) -> None:
+    def __init__(self, segments: list[Segment], rest_points: tuple[float, ...] = ()) -> None:
         if not segments:
             raise PathError("a path needs at least one segment")
         for i in range(1, len(segments)):
@@ -188,6 +190,12 @@ class PlanarPath:
                 raise PathError(f"segment {i} starts {np.linalg.norm(end - start):.3g} m away")
         self.segments = segments
         self.boundaries = np.concatenate([[0.0], np.cumsum([seg.length for seg in segments])])
+        rest = np.sort(np.asarray(rest_points, dtype=float))
+        if rest.size and not (rest[0] > 0.0 and rest[-1] < self.length):
+            raise PathError(
+                f"rest points {rest.tolist()} m must lie inside (0, {self.length:.6g}) m"
+            )
+        self.rest_points = rest
 
     @property
     def length(self) -> float:

@@ -97,7 +97,9 @@ def _check_reachable(robot: HybridRobot, path: ToolPath) -> None:
         ) from exc
 
 
-def _grid(length: float, limits: PlannerLimits) -> FloatArray:
+def _grid(start: float, end: float, limits: PlannerLimits) -> FloatArray:
+    """The time law's grid on [start, end]: `grid_step_m`, ten times finer on the ramps."""
+    length = end - start
     ramp = min(limits.ramp_length_m, 0.5 * length)
     fine = limits.grid_step_m / 10.0
     n_ramp = max(int(np.ceil(ramp / fine)), 2)
@@ -105,7 +107,17 @@ def _grid(length: float, limits: PlannerLimits) -> FloatArray:
     head = np.linspace(0.0, ramp, n_ramp + 1)
     middle = np.linspace(ramp, length - ramp, n_mid + 1)[1:-1]
     tail = np.linspace(length - ramp, length, n_ramp + 1)
-    return np.unique(np.concatenate([head, middle, tail]))
+    return start + np.unique(np.concatenate([head, middle, tail]))
+
+
+def _stops(path: ToolPath) -> FloatArray:
+    return np.concatenate([[0.0], path.rest_points_m, [path.length]])
+
+
+def _near_stops(s: FloatArray, stops: FloatArray, ramp: float) -> NDArray[np.bool_]:
+    """Samples within `ramp` of a rest point (the path's ends and any stop between passes)."""
+    i = np.clip(np.searchsorted(stops, s), 1, stops.size - 1)
+    return np.minimum(np.abs(s - stops[i - 1]), np.abs(stops[i] - s)) < ramp
 
 
 def _polish_samples(
@@ -309,17 +321,25 @@ def plan_polishing(
 
     clock = time.perf_counter()
     length = path.length
-    ramp = min(limits.ramp_length_m, 0.5 * length)
-
     actuator_path = ActuatorPath(robot, path)
+    # Rest to rest between the path's ends and every stop between passes (`rest_points_m`):
+    # one time law each, so each stop falls on a servo sample.
+    stops = np.concatenate([[0.0], path.rest_points_m, [length]])
 
-    def feed_cap(s: FloatArray) -> FloatArray:
-        x = _smoothstep(s / ramp) * _smoothstep((length - s) / ramp)
-        return limits.feed_m_s * np.sqrt(np.maximum(x, 0.0))
+    def make_cap(start: float, end: float) -> Any:
+        ramp = min(limits.ramp_length_m, 0.5 * (end - start))
 
+        def feed_cap(s: FloatArray) -> FloatArray:
+            x = _smoothstep((s - start) / ramp) * _smoothstep((end - s) / ramp)
+            return limits.feed_m_s * np.sqrt(np.maximum(x, 0.0))
+
+        return feed_cap
+
+    ranges = [(float(a), float(b)) for a, b in itertools.pairwise(stops)]
+    grids = [_grid(a, b, limits) for a, b in ranges]
+    caps = [make_cap(a, b) for a, b in ranges]
     vlim_full = g.actuator_velocity_limit * limits.velocity_scale
     alim_full = g.actuator_acceleration_limit * limits.acceleration_scale
-    grid = _grid(length, limits)
 
     # The moves before and after polishing do not depend on its time law.
     start_pose = path.evaluate(np.array([0.0]))
@@ -342,29 +362,36 @@ def plan_polishing(
 
     v_factor, a_factor = np.ones(5), np.ones(5)
     tightenings = 0
+    polish_code = SEGMENTS.index("polish")
     while True:
-        law, toppra_stretches = compute_feed_time_law(
-            actuator_path,
-            grid,
-            vlim_full * v_factor,
-            alim_full * a_factor,
-            limits.feed_m_s,
-            feed_cap,
-        )
-        durations = [p.duration for p, _, _ in before] + [law.duration_s]
+        laws, toppra_stretches = [], []
+        for grid, cap in zip(grids, caps, strict=True):
+            law, stretches = compute_feed_time_law(
+                actuator_path,
+                grid,
+                vlim_full * v_factor,
+                alim_full * a_factor,
+                limits.feed_m_s,
+                cap,
+            )
+            laws.append(law)
+            toppra_stretches += stretches
+        durations = [p.duration for p, _, _ in before] + [law.duration_s for law in laws]
         rows, n = _layout(durations + [p.duration for p, _, _ in after], dt)
         columns = _allocate(n)
-        polish_rows = rows[len(before)]
-        _fill(
-            columns,
-            polish_rows,
-            SEGMENTS.index("polish"),
-            0.0,
-            lambda t, law=law: _polish_samples(actuator_path, law, t),
-            dt,
-        )
+        polish_rows = rows[len(before) : len(before) + len(laws)]
+        for piece_rows, law in zip(polish_rows, laws, strict=True):
+            _fill(
+                columns,
+                piece_rows,
+                polish_code,
+                0.0,
+                lambda t, law=law: _polish_samples(actuator_path, law, t),
+                dt,
+            )
+        block = slice(polish_rows[0].start, polish_rows[-1].stop)
         v_ratio, a_ratio = _peak_ratios(
-            columns["av"][polish_rows], columns["aa"][polish_rows], vlim_full, alim_full
+            columns["av"][block], columns["aa"][block], vlim_full, alim_full
         )
         over_v = ~(v_ratio <= 1.0 + 0.5 * limits.limit_tolerance)
         over_a = ~(a_ratio <= 1.0 + 0.5 * limits.limit_tolerance)
@@ -382,7 +409,7 @@ def plan_polishing(
     timings["time_parameterization"] = time.perf_counter() - clock
 
     clock = time.perf_counter()
-    others = [*before, None, *after]
+    others = [*before, *[None] * len(laws), *after]
     for piece_rows, entry in zip(rows, others, strict=True):
         if entry is not None:
             piece, code, s_value = entry
@@ -413,7 +440,7 @@ def plan_polishing(
     verification = verify_trajectory(robot, path, trajectory, limits)
     timings["verification"] = time.perf_counter() - clock
     report = _report(
-        robot, path, trajectory, limits, verification, law, toppra_stretches, tightenings, timings
+        robot, path, trajectory, limits, verification, laws, toppra_stretches, tightenings, timings
     )
     return PlanResult(trajectory, report)
 
@@ -510,11 +537,11 @@ def verify_trajectory(
 def _slow_regions(
     robot: HybridRobot, path: ToolPath, trajectory: Trajectory, limits: PlannerLimits
 ) -> list[dict[str, Any]]:
-    """Stretches of the polishing path (outside the end ramps) below 99 % of the feed."""
+    """Stretches of the polishing path (outside the ramps at rest points) below 99 % of the
+    feed."""
     polish = trajectory.mask("polish")
     s, feed = trajectory.s_m[polish], trajectory.feed_m_s[polish]
-    ramp = limits.ramp_length_m
-    inner = (s > ramp) & (s < path.length - ramp)
+    inner = ~_near_stops(s, _stops(path), limits.ramp_length_m)
     slow = inner & (feed < 0.99 * limits.feed_m_s)
     regions = []
     if not np.any(slow):
@@ -549,14 +576,14 @@ def _report(
     trajectory: Trajectory,
     limits: PlannerLimits,
     verification: dict[str, Any],
-    law: TimeLaw,
+    laws: list[TimeLaw],
     toppra_stretches: list[tuple[float, float]],
     tightenings: int,
     timings: dict[str, float],
 ) -> dict[str, Any]:
     polish = trajectory.mask("polish")
     s, feed = trajectory.s_m[polish], trajectory.feed_m_s[polish]
-    inner = (s > limits.ramp_length_m) & (s < path.length - limits.ramp_length_m)
+    inner = ~_near_stops(s, _stops(path), limits.ramp_length_m)
     within = np.abs(feed[inner] - limits.feed_m_s) <= 0.01 * limits.feed_m_s
     durations = {
         name: float(np.count_nonzero(trajectory.mask(name)) * limits.dt_s) for name in SEGMENTS
@@ -576,7 +603,8 @@ def _report(
             "ramp_length_m": limits.ramp_length_m,
             "slow_regions": _slow_regions(robot, path, trajectory, limits),
         },
-        "time_law_grid_points": int(law.s_grid.size),
+        "time_law_grid_points": int(sum(law.s_grid.size for law in laws)),
+        "rest_points_m": path.rest_points_m.tolist(),
         # toppra solves these stretches; the rest runs at the commanded feed (feed_time_law.py).
         "toppra_stretches_m": [list(x) for x in toppra_stretches],
         "limit_tightenings": tightenings,

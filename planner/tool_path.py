@@ -84,6 +84,11 @@ class ToolPath:
             points, normals = self.workpiece.placement.to_world(*self.workpiece.project_local(uv))
         return ToolPoses(points, -normals)
 
+    @property
+    def rest_points_m(self) -> FloatArray:
+        """Tip arc lengths of the planar path's rest points [m] (empty if none)."""
+        return np.interp(self.planar.rest_points, self._planar_table, self._s_table)
+
     def segment_joints_m(self) -> FloatArray:
         """Tip arc lengths of the joints between planar segments [m] (interior ones)."""
         return np.interp(self.planar.boundaries[1:-1], self._planar_table, self._s_table)

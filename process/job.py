@@ -9,7 +9,9 @@ Schema (every table optional except where noted; unknown keys are errors):
                  mesh: mesh_file (relative to the job file)
     [workpiece.placement]  translation_m, rpy_rad
     [path]       outer_radius_m, inner_radius_m, outer_centre_m, inner_centre_m,
-                 start_angle_rad, direction, laps, passes, blend_radius_m
+                 start_angle_rad, direction, laps, passes, blend_radius_m,
+                 rest_between_passes (stop mid-way back to the first circle after each pass,
+                 where a long program can be split; default false)
     [planner]    feed_m_s, servo_rate_hz, clearance_m, ramp_length_m, grid_step_m, ...
     [force]      force_N (a number, or a list with s_m: the setpoint along the path [N])
                  s_m (arc lengths of the force_N breakpoints [m]), nominal_piston_m

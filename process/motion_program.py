@@ -213,6 +213,37 @@ def _segment_deviations(
     return worst
 
 
+def _program_splits(bounds: list[int], rest: NDArray[np.bool_], limit: int) -> set[int]:
+    """Move indices (k: the move from bounds[k] to bounds[k + 1]) that start a new program.
+
+    Programs start and end at rest points; each holds as many whole stretches between rest
+    points as fit in `limit` move lines.
+
+    Raises:
+        JobError: One stretch between neighbouring rest points needs more than `limit` lines.
+    """
+    starts = [k for k in range(len(bounds) - 1) if rest[bounds[k]]]
+    if not starts or starts[0] != 0:
+        starts = [0, *starts]
+    edges = [*starts, len(bounds) - 1]
+    stretches = np.diff(edges)
+    if stretches.size and int(np.max(stretches)) > limit:
+        longest = int(np.max(stretches))
+        raise JobError(
+            f"export.lines_per_program = {limit}: a stretch between rest points needs "
+            f"{longest} lines; raise it, or set path.rest_between_passes = true for a rest "
+            "point (and a program split) after every pass"
+        )
+    splits: set[int] = set()
+    count = 0
+    for start, size in zip(starts, stretches.tolist(), strict=True):
+        if count and count + size > limit:
+            splits.add(start)
+            count = 0
+        count += size
+    return splits
+
+
 def _format_moves(
     trajectory: Trajectory, index: NDArray[np.intp], decimals: tuple[int, ...]
 ) -> list[str]:
@@ -268,22 +299,19 @@ def build_motion_program(
     def move(i: int) -> str:
         return move_text[i]
 
-    # Split into programs at rest points when one would hold too many lines.
+    # Split into programs at rest points: each program as many whole stretches between rest
+    # points as fit in `lines_per_program` move lines.
+    splits = _program_splits(bounds, rest, settings.lines_per_program)
     parts: list[list[str]] = [[]]
-    starts_of_parts = [0]
     current_time = None
     current_force = float(force[0])
-    count = 0
-    rest_set = set(np.flatnonzero(rest).tolist())
     for k in range(1, len(bounds)):
         i0, i1 = bounds[k - 1], bounds[k]
-        if count >= settings.lines_per_program and i0 in rest_set:
+        if k - 1 in splits:
             parts.append([])
-            starts_of_parts.append(i0)
-            count = 0
             current_time = None
         lines = parts[-1]
-        if float(force[i0]) != current_force or (count == 0 and len(parts) > 1):
+        if float(force[i0]) != current_force or (k - 1 in splits):
             current_force = float(force[i0])
             lines.append(f"M{mvar}=={_number(current_force, 4)}")
         duration_ms = (i1 - i0) * dt * 1e3
@@ -291,13 +319,6 @@ def build_motion_program(
             lines.append(f"PVT{_number(duration_ms, 4).rstrip('0').rstrip('.')}")
             current_time = duration_ms
         lines.append(move(k - 1))
-        count += 1
-    longest = max(sum(1 for line in part if line[0] == "U") for part in parts)
-    if longest > settings.lines_per_program * 1.5:
-        raise JobError(
-            f"export.lines_per_program = {settings.lines_per_program}: a stretch between rest "
-            f"points needs {longest} lines; raise it"
-        )
 
     body: list[str] = ["CLOSE", f"&{settings.coordinate_system}"]
     for j, axis in enumerate(AXES):

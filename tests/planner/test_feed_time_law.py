@@ -35,7 +35,7 @@ def _setup(workpiece):
     def cap(s):
         return FEED * np.sqrt(_smoothstep(s / ramp) * _smoothstep((length - s) / ramp))
 
-    return ActuatorPath(ROBOT, path), _grid(length, limits), cap
+    return ActuatorPath(ROBOT, path), _grid(0.0, length, limits), cap
 
 
 # Limit scales: none binding; legs binding on stretches (13 windows on the plate); the

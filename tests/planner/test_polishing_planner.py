@@ -159,3 +159,32 @@ def test_backend_failures_are_wrapped() -> None:
         )
     with pytest.raises(JerkLimitedMotionError, match=r"max_jerk = \[0\.0\]: must be > 0"):
         compute_jerk_limited_motion([0.0], [1.0], 1.0, 1.0, 0.0)
+
+
+def test_rest_between_passes_stops_on_a_servo_sample_mid_line() -> None:
+    params = CircleLineCircleParams(passes=3, rest_between_passes=True)
+    path = ToolPath(build_circle_line_circle(params), FlatPlate())
+    result = plan_polishing(ROBOT, path)
+    tr = result.trajectory
+    stops = path.rest_points_m
+    assert stops.size == 2
+    assert path.segment_labels(stops) == ["line out", "line out"]
+    polish = np.flatnonzero(tr.mask("polish"))
+    for stop in stops:
+        k = polish[np.argmin(np.abs(tr.s_m[polish] - stop))]
+        assert tr.s_m[k] == pytest.approx(stop, abs=1e-12)  # the stop is a sample
+        np.testing.assert_array_equal(tr.actuator_velocity[k], 0.0)
+        assert tr.feed_m_s[k] == 0.0
+    # Elsewhere the commanded feed, and no limit or continuity broken at the stops.
+    report = result.report
+    assert report["rest_points_m"] == pytest.approx(stops.tolist())
+    assert report["feed"]["fraction_within_1_percent"] == 1.0
+    assert report["feed"]["slow_regions"] == []
+    velocity = np.gradient(tr.actuators, tr.t_s, axis=0)
+    assert np.all(np.abs(velocity) <= G.actuator_velocity_limit * (1 + TOLERANCE))
+    np.testing.assert_allclose(tr.actuator_velocity[1:-1], velocity[1:-1], atol=2e-5)
+
+
+def test_rest_between_passes_must_be_a_boolean() -> None:
+    with pytest.raises(PathError, match=r"path\.rest_between_passes = 'yes': must be true or"):
+        CircleLineCircleParams(rest_between_passes="yes")

@@ -161,3 +161,28 @@ def test_bad_export_settings() -> None:
         JobError, match=r"export\.segment_time_ms = 0: must be a whole number in \[1, 4095\]"
     ):
         ExportSettings(segment_time_ms=0)
+
+
+def _three_passes(rest: bool):
+    params = CircleLineCircleParams(passes=3, rest_between_passes=rest)
+    path = ToolPath(build_circle_line_circle(params), FlatPlate())
+    trajectory = plan_polishing(ROBOT, path).trajectory
+    return trajectory, np.where(trajectory.mask("polish"), 10.0, 0.0)
+
+
+def test_a_long_job_splits_at_its_rests_between_passes(tmp_path: Path) -> None:
+    trajectory, force = _three_passes(rest=True)
+    program = build_motion_program(ROBOT, trajectory, force, ExportSettings(lines_per_program=6000))
+    programs = re.findall(r"OPEN PROG (\d+)", program.text)
+    assert len(programs) >= 3  # about 4300 lines per pass: a program per pass at least
+    (tmp_path / "program.pmc").write_text(program.text)
+    write_trajectory_csv(tmp_path / "trajectory.csv", trajectory)
+    result = check_program(tmp_path / "program.pmc", ROBOT)
+    assert result.valid, result.errors
+    assert result.figures["max_tip_deviation_m"] < 2e-5
+
+
+def test_without_rests_a_too_long_stretch_says_how_to_split_it() -> None:
+    trajectory, force = _three_passes(rest=False)
+    with pytest.raises(JobError, match=r"path\.rest_between_passes = true"):
+        build_motion_program(ROBOT, trajectory, force, ExportSettings(lines_per_program=6000))
