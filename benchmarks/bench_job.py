@@ -9,6 +9,7 @@ Run: `.venv/bin/python benchmarks/bench_job.py [passes ...]` (default 1 100).
 
 from __future__ import annotations
 
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -34,16 +35,22 @@ def main(passes: list[int]) -> None:
         # One polishing stretch has no rest point to split the program at.
         data.setdefault("export", {})["lines_per_program"] = 50000 * n
         job = parse_job(data, str(DEFAULT_JOB_PATH), DEFAULT_JOB_PATH.parent)
-        with tempfile.TemporaryDirectory() as out:
-            start = time.perf_counter()
-            result = run_job(job, out)
-            seconds = time.perf_counter() - start
+        times = []  # the median of several runs where one is short (a shared, noisy machine)
+        while not times or (len(times) < 5 and sum(times) < 6.0):
+            with tempfile.TemporaryDirectory() as out:
+                start = time.perf_counter()
+                result = run_job(job, out)
+                times.append(time.perf_counter() - start)
+        seconds = statistics.median(times)
         length = result.report["path_length_m"]
         rows.append((n, length, seconds))
         stages = ", ".join(
             f"{k} {v:.2f} s" for k, v in result.report["runtime_s"].items() if k != "total"
         )
-        print(f"  {n:3d} pass(es): {length:7.2f} m in {seconds:6.2f} s ({stages})")
+        print(
+            f"  {n:3d} pass(es): {length:7.2f} m in {seconds:6.2f} s, median of {len(times)} "
+            f"(last run: {stages})"
+        )
     for n, length, seconds in rows[1:]:
         print(
             f"  cost ratio {n} / {rows[0][0]}: {seconds / rows[0][2]:.1f}x for "

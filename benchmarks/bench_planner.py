@@ -3,11 +3,13 @@
 Times the whole planning (surface, path, IK, toppra, ruckig, sampling at 1 kHz, verification)
 and prints seconds per metre of path and metres planned per second of compute, side by side,
 so that the growth with path length can be read off.
+Short cases are run several times and their median printed.
 Run: `.venv/bin/python benchmarks/bench_planner.py [passes ...]` (default 1 10 100).
 """
 
 from __future__ import annotations
 
+import statistics
 import sys
 import time
 
@@ -32,16 +34,20 @@ def main(passes: list[int]) -> None:
     print(f"  first plan in this process (kernels loaded or compiled): {first:.2f} s")
     rows = []
     for n in passes:
-        start = time.perf_counter()
-        path = ToolPath(build_circle_line_circle(CircleLineCircleParams(passes=n)), FlatPlate())
-        result = plan_polishing(robot, path)
-        seconds = time.perf_counter() - start
+        # The median of several runs where one is short (this machine is shared and noisy).
+        times = []
+        while not times or (len(times) < 9 and sum(times) < 2.0):
+            start = time.perf_counter()
+            path = ToolPath(build_circle_line_circle(CircleLineCircleParams(passes=n)), FlatPlate())
+            result = plan_polishing(robot, path)
+            times.append(time.perf_counter() - start)
+        seconds = statistics.median(times)
         rows.append((n, path.length, seconds, result.trajectory.t_s.size))
         stages = ", ".join(f"{k} {v:.2f} s" for k, v in result.report["runtime_s"].items())
         print(
             f"  {n:4d} passes: {path.length:8.2f} m, {result.trajectory.t_s.size:9d} samples, "
             f"{seconds:7.2f} s = {seconds / path.length:.3f} s/m, "
-            f"{path.length / seconds:6.2f} m/s ({stages})"
+            f"{path.length / seconds:6.2f} m/s, median of {len(times)} ({stages})"
         )
     base = rows[0]
     for n, length, seconds, _ in rows[1:]:

@@ -239,13 +239,19 @@ _COLUMNS = {
 
 
 def _for_each_chunk(count: int, work: Any) -> list[Any]:
-    """`work(start, stop)` over [0, count) in chunks of `CHUNK_SAMPLES`, on every core.
+    """`work(start, stop)` over [0, count) in chunks of <= `CHUNK_SAMPLES`, on every core.
 
     The chunks are independent and the per-sample kernels release the GIL, so threads run
     them side by side; results come back in chunk order (the outcome does not depend on the
     number of threads).
     """
-    bounds = [(a, min(a + CHUNK_SAMPLES, count)) for a in range(0, count, CHUNK_SAMPLES)]
+    # Equal chunks of at most CHUNK_SAMPLES, as many as a multiple of the threads (no thread
+    # idles while another does a last chunk alone).
+    chunks = -(-count // CHUNK_SAMPLES)
+    if WORKERS > 1 and chunks > 1:
+        chunks = -(-chunks // WORKERS) * WORKERS
+    size = -(-count // max(chunks, 1))
+    bounds = [(a, min(a + size, count)) for a in range(0, count, max(size, 1))]
     if len(bounds) <= 1 or WORKERS <= 1:
         return [work(a, b) for a, b in bounds]
     with ThreadPoolExecutor(max_workers=WORKERS) as pool:
