@@ -52,6 +52,8 @@ def compute_feed_time_law(
     acceleration_limit: FloatArray,
     feed_m_s: float,
     feed_cap: Callable[[FloatArray], FloatArray],
+    *,
+    toppra_everywhere: bool = False,
 ) -> tuple[TimeLaw, list[tuple[float, float]]]:
     """The fastest rest-to-rest law under `feed_cap` (<= feed_m_s) within the limits.
 
@@ -61,6 +63,7 @@ def compute_feed_time_law(
         velocity_limit, acceleration_limit: Per actuator [m/s, rad/s; m/s^2, rad/s^2].
         feed_m_s: The commanded feed, the cap's value away from the ramps [m/s].
         feed_cap: Largest ds/dt at each s [m/s].
+        toppra_everywhere: Let toppra solve the whole grid (the same law, slower).
 
     Returns:
         The time law and the stretches [s_start, s_end] [m] that toppra solved.
@@ -71,7 +74,10 @@ def compute_feed_time_law(
     grid = np.asarray(gridpoints, dtype=float)
     cap = np.minimum(np.asarray(feed_cap(grid), dtype=float), feed_m_s)
     d1, d2 = path(grid, 1), path(grid, 2)
-    bound = ~_cap_is_feasible(grid, cap, d1, d2, velocity_limit, acceleration_limit)
+    if toppra_everywhere:
+        bound = np.ones(grid.size, dtype=bool)
+    else:
+        bound = ~_cap_is_feasible(grid, cap, d1, d2, velocity_limit, acceleration_limit)
     n = grid.size
 
     def solve(first: int, last: int) -> TimeLaw:

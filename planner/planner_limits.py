@@ -33,6 +33,8 @@ class PlannerLimits:
     limit_tolerance: Relative excess over a velocity/acceleration limit accepted at a sample.
     path_tolerance_m: Largest tip distance from the planned surface path [m].
     axis_tolerance_rad: Largest tool-axis angle from the surface normal [rad].
+    toppra_everywhere: Time the whole path by toppra, not only where a limit binds
+        (`feed_time_law.py`: the same law, ~0.05 s per metre slower; for cross-checks).
     """
 
     feed_m_s: float = 0.020
@@ -53,6 +55,7 @@ class PlannerLimits:
     limit_tolerance: float = 0.01
     path_tolerance_m: float = 10e-6
     axis_tolerance_rad: float = math.radians(0.01)
+    toppra_everywhere: bool = False
 
     def __post_init__(self) -> None:
         positive = {
@@ -75,6 +78,10 @@ class PlannerLimits:
         }
         for key, (high, unit) in positive.items():
             check_number(f"planner.{key}", getattr(self, key), 0.0, high, unit, low_open=True)
+        if not isinstance(self.toppra_everywhere, bool):
+            raise PathError(
+                f"planner.toppra_everywhere = {self.toppra_everywhere!r}: must be true or false"
+            )
         for key in ("home_tip_position_m", "home_tool_axis"):
             value = getattr(self, key)
             if len(value) != 3 or not all(

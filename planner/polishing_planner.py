@@ -379,6 +379,7 @@ def plan_polishing(
                 alim_full * a_factor,
                 limits.feed_m_s,
                 cap,
+                toppra_everywhere=limits.toppra_everywhere,
             )
             laws.append(law)
             toppra_stretches += stretches

@@ -188,3 +188,14 @@ def test_rest_between_passes_stops_on_a_servo_sample_mid_line() -> None:
 def test_rest_between_passes_must_be_a_boolean() -> None:
     with pytest.raises(PathError, match=r"path\.rest_between_passes = 'yes': must be true or"):
         CircleLineCircleParams(rest_between_passes="yes")
+
+
+def test_toppra_everywhere_plans_the_same_trajectory() -> None:
+    path = ToolPath(build_circle_line_circle(CircleLineCircleParams()), SphericalMirror())
+    fast = plan_polishing(ROBOT, path).trajectory
+    full = plan_polishing(ROBOT, path, PlannerLimits(toppra_everywhere=True)).trajectory
+    # toppra's own solution sits up to ~2.5e-7 m/s below the cap: a few ms over 82 s.
+    assert abs(fast.duration_s - full.duration_s) <= 0.005
+    n = min(fast.t_s.size, full.t_s.size)
+    np.testing.assert_allclose(fast.s_m[:n], full.s_m[:n], atol=1e-4)
+    np.testing.assert_allclose(fast.actuators[:n], full.actuators[:n], atol=1e-4)
