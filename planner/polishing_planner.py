@@ -47,10 +47,11 @@ CHECK_STEP_M = 5e-4
 """Spacing of the reachability check along the path [m]."""
 MAX_TIGHTENINGS = 6
 CHUNK_SAMPLES = 1 << 15
-WORKERS = max(1, min(len(os.sched_getaffinity(0)), 8))
-"""Threads for the per-sample work (the cores this process may use)."""
 """Servo samples per chunk of the per-sample work: the temporaries stay small and reused
 (fresh arrays of tens of MB cost more in page faults than the arithmetic on them)."""
+_CORES = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+WORKERS = max(1, min(_CORES or 1, 8))
+"""Threads for the per-sample work (the cores this process may use)."""
 
 
 class UnreachablePathError(PathError):
