@@ -56,17 +56,17 @@ def main(passes: list[int]) -> None:
             f"{length / base[1]:.1f}x the length"
         )
     # The per-sample work runs in chunks on every core: the same plan on one thread, side by side.
-    import planner.polishing_planner as polishing_planner
+    import planner._chunks as chunks
 
     n = passes[min(1, len(passes) - 1)]
     path = ToolPath(build_circle_line_circle(CircleLineCircleParams(passes=n)), FlatPlate())
     seconds = {}
-    for workers in (polishing_planner.WORKERS, 1):
-        polishing_planner.WORKERS, saved = workers, polishing_planner.WORKERS
+    for workers in (chunks.WORKERS, 1):
+        chunks.WORKERS, saved = workers, chunks.WORKERS
         start = time.perf_counter()
         plan_polishing(robot, path)
         seconds[workers] = time.perf_counter() - start
-        polishing_planner.WORKERS = saved
+        chunks.WORKERS = saved
     threads = max(seconds)
     print(
         f"  {n} passes on {threads} threads {seconds[threads]:.2f} s, on 1 thread "

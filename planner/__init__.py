@@ -11,14 +11,10 @@ from planner.exceptions import (
 )
 from planner.planar_path import Arc, Blend, Line, PlanarPath, blend_corners
 from planner.planner_limits import PlannerLimits
-from planner.polishing_planner import (
-    PlanResult,
-    UnreachablePathError,
-    plan_polishing,
-    verify_trajectory,
-)
+from planner.polishing_planner import PlanResult, UnreachablePathError, plan_polishing
 from planner.tool_path import ToolPath, ToolPoses
 from planner.trajectory import SEGMENTS, Trajectory
+from planner.verification import verify_trajectory
 from planner.workpiece import (
     FlatPlate,
     MeshWorkpiece,

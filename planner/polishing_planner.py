@@ -1,15 +1,17 @@
-"""Plan a polishing job: IK of the tool path, toppra time law, ruckig approach and retract,
-servo-rate sampling, and verification of every limit at every sample.
+"""Plan a polishing job: IK of the tool path, time law, ruckig approach and retract,
+servo-rate sampling, and verification of every limit at every sample (`verification.py`).
 
 Stages and where the actuator coordinates come from:
 - approach: ruckig from the home pose to the clearance point above the path's start, in
   actuator space; then a straight descent along the surface normal (ruckig on the height,
   closed-form IK at each sample);
-- polish: the time law s(t) (`feed_time_law.py`: the feed where the limits allow it, toppra
-  elsewhere); at each servo sample the tool pose at s(t) and its closed-form IK (no
-  interpolation of joint values between samples, which would distort the feed), da/ds and
-  d2a/ds2 from `ActuatorPath`'s table of central differences of that IK;
+- polish: the time law s(t) (`feed_time_law.py`: the feed cap where the limits allow it,
+  toppra elsewhere), rest to rest between the path's rest points; at each servo sample the
+  tool pose at s(t) and its closed-form IK (no interpolation of joint values between
+  samples, which would distort the feed), da/ds and d2a/ds2 from `ActuatorPath`'s table of
+  central differences of that IK;
 - retract: the reverse of the approach from the path's end.
+The per-sample work runs in chunks on every core (`_chunks.py`).
 Each stage starts and ends at rest with zero acceleration, so position, velocity and
 acceleration are continuous across the joins. If a sample exceeds a speed or acceleration
 limit (toppra enforces them only at its grid points), the offending limit is tightened by
@@ -20,16 +22,15 @@ returned.
 from __future__ import annotations
 
 import itertools
-import os
 import time
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from planner._kernels import compute_column_peaks, compute_pose_errors
+from planner._chunks import for_each_chunk
+from planner._kernels import compute_column_peaks
 from planner.actuator_path import DERIVATIVE_STEP_M, ActuatorPath
 from planner.exceptions import LimitViolationError, PathError
 from planner.feed_time_law import compute_feed_time_law
@@ -38,6 +39,7 @@ from planner.planner_limits import PlannerLimits
 from planner.time_parameterization import TimeLaw
 from planner.tool_path import ToolPath
 from planner.trajectory import SEGMENTS, Trajectory
+from planner.verification import ACTUATOR_LABELS, verify_trajectory
 from robot_description import HybridRobot, UnreachableError
 
 __all__ = ["PlanResult", "UnreachablePathError", "plan_polishing"]
@@ -46,12 +48,6 @@ FloatArray = NDArray[np.float64]
 CHECK_STEP_M = 5e-4
 """Spacing of the reachability check along the path [m]."""
 MAX_TIGHTENINGS = 6
-CHUNK_SAMPLES = 1 << 15
-"""Servo samples per chunk of the per-sample work: the temporaries stay small and reused
-(fresh arrays of tens of MB cost more in page faults than the arithmetic on them)."""
-_CORES = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-WORKERS = max(1, min(_CORES or 1, 8))
-"""Threads for the per-sample work (the cores this process may use)."""
 
 
 class UnreachablePathError(PathError):
@@ -78,11 +74,6 @@ class PlanResult:
 def _smoothstep(u: FloatArray) -> FloatArray:
     u = np.clip(u, 0.0, 1.0)
     return u * u * (3.0 - 2.0 * u)
-
-
-ACTUATOR_LABELS = ("leg 1", "leg 2", "leg 3", "wrist_1", "wrist_2")
-VELOCITY_UNITS = ("m/s",) * 3 + ("rad/s",) * 2
-ACCELERATION_UNITS = ("m/s^2",) * 3 + ("rad/s^2",) * 2
 
 
 def _check_reachable(robot: HybridRobot, path: ToolPath) -> None:
@@ -239,26 +230,6 @@ _COLUMNS = {
 }
 
 
-def _for_each_chunk(count: int, work: Any) -> list[Any]:
-    """`work(start, stop)` over [0, count) in chunks of <= `CHUNK_SAMPLES`, on every core.
-
-    The chunks are independent and the per-sample kernels release the GIL, so threads run
-    them side by side; results come back in chunk order (the outcome does not depend on the
-    number of threads).
-    """
-    # Equal chunks of at most CHUNK_SAMPLES, as many as a multiple of the threads (no thread
-    # idles while another does a last chunk alone).
-    chunks = -(-count // CHUNK_SAMPLES)
-    if WORKERS > 1 and chunks > 1:
-        chunks = -(-chunks // WORKERS) * WORKERS
-    size = -(-count // max(chunks, 1))
-    bounds = [(a, min(a + size, count)) for a in range(0, count, max(size, 1))]
-    if len(bounds) <= 1 or WORKERS <= 1:
-        return [work(a, b) for a, b in bounds]
-    with ThreadPoolExecutor(max_workers=WORKERS) as pool:
-        return list(pool.map(lambda ab: work(*ab), bounds))
-
-
 def _layout(durations: list[float], dt: float) -> tuple[list[slice], int]:
     """Rows of each piece on one uniform clock, and the number of samples.
 
@@ -298,7 +269,7 @@ def _fill(
         for key in ("tip", "axis", "q", "a", "av", "aa"):
             columns[key][out] = values[key]
 
-    _for_each_chunk(rows.stop - rows.start, work)
+    for_each_chunk(rows.stop - rows.start, work)
 
 
 def _peak_ratios(
@@ -451,95 +422,6 @@ def plan_polishing(
         robot, path, trajectory, limits, verification, laws, toppra_stretches, tightenings, timings
     )
     return PlanResult(trajectory, report)
-
-
-def verify_trajectory(
-    robot: HybridRobot, path: ToolPath, trajectory: Trajectory, limits: PlannerLimits
-) -> dict[str, Any]:
-    """Check every servo sample; raise `LimitViolationError` naming the first violation.
-
-    Checks: actuator speed and acceleration within limit (1 + tolerance), every position
-    limit, the tip on the planned path within `path_tolerance_m` and the axis along the
-    normal within `axis_tolerance_rad` (from the actuators, by the forward kinematics).
-    """
-    g = robot.geometry
-    vlim, alim = g.actuator_velocity_limit, g.actuator_acceleration_limit
-    names, v_units, a_units = ACTUATOR_LABELS, VELOCITY_UNITS, ACCELERATION_UNITS
-    tol = limits.limit_tolerance
-    usage = {}
-    for values, bound, kind, units in (
-        (trajectory.actuator_velocity, vlim, "speed", v_units),
-        (trajectory.actuator_acceleration, alim, "acceleration", a_units),
-    ):
-        peak, rows = compute_column_peaks(values)
-        ratio = peak / bound
-        usage[kind] = dict(zip(names, ratio.tolist(), strict=True))
-        bad = ~(ratio <= 1.0 + tol)
-        if np.any(bad):
-            j = int(np.argmax(np.where(bad, np.nan_to_num(ratio, nan=np.inf), 0.0)))
-            k = int(rows[j])
-            raise LimitViolationError(
-                f"{names[j]} {kind} {values[k, j]:.5g} {units[j]} exceeds its limit "
-                f"{bound[j]:.5g} {units[j]} by {ratio[j] - 1:.2%} at t = "
-                f"{trajectory.t_s[k]:.3f} s ({SEGMENTS[trajectory.segment[k]]}, "
-                f"s = {trajectory.s_m[k]:.4f} m)"
-            )
-    if not (np.isfinite(trajectory.q).all() and np.isfinite(trajectory.actuators).all()):
-        k = int(np.argmax(~np.isfinite(np.hstack([trajectory.q, trajectory.actuators])).any(1)))
-        raise LimitViolationError(
-            f"non-finite joint or actuator value at t = {trajectory.t_s[k]:.3f} s "
-            f"({SEGMENTS[trajectory.segment[k]]})"
-        )
-    position_usage = robot.compute_limit_usage(trajectory.q, trajectory.actuators)
-    if max(position_usage.values()) > 1.0:  # some sample outside a range: say which
-        v = robot.find_limit_violations(trajectory.q, trajectory.actuators)[0]
-        k = v.index
-        raise LimitViolationError(
-            f"{v.describe()} at t = {trajectory.t_s[k]:.3f} s ({SEGMENTS[trajectory.segment[k]]}, "
-            f"s = {trajectory.s_m[k]:.4f} m)"
-        )
-    # The tip and axis reached by the actuators (forward kinematics) against the path.
-    polish = np.flatnonzero(trajectory.segment == SEGMENTS.index("polish"))
-
-    contiguous = polish.size > 0 and polish[-1] - polish[0] + 1 == polish.size
-
-    def pose_errors(first: int, last: int) -> tuple[float, int, float, int]:
-        # Row slices (views) where the polishing samples are one block, as the planner's are.
-        rows = slice(polish[0] + first, polish[0] + last) if contiguous else polish[first:last]
-        reached_tip, reached_axis = robot.compute_tip_and_axis_from_actuators(
-            trajectory.actuators[rows], trajectory.q[rows]
-        )
-        planned = path.evaluate(trajectory.s_m[rows])
-        tip_e, tip_k, axis_e, axis_k = compute_pose_errors(
-            reached_tip, reached_axis, planned.tip_position_m, planned.tool_axis
-        )
-        return tip_e, int(polish[first + tip_k]), axis_e, int(polish[first + axis_k])
-
-    tip_error, axis_error, tip_row, axis_row = 0.0, 0.0, 0, 0
-    for tip_e, tip_k, axis_e, axis_k in _for_each_chunk(polish.size, pose_errors):
-        if not (tip_e <= tip_error):
-            tip_error, tip_row = tip_e, tip_k
-        if not (axis_e <= axis_error):
-            axis_error, axis_row = axis_e, axis_k
-    if not (tip_error <= limits.path_tolerance_m and axis_error <= limits.axis_tolerance_rad):
-        k = tip_row if not (tip_error <= limits.path_tolerance_m) else axis_row
-        raise LimitViolationError(
-            f"tool off the planned path: tip {tip_error:.3g} m (allowed "
-            f"{limits.path_tolerance_m:g} m), axis {np.degrees(axis_error):.3g} deg "
-            f"(allowed {np.degrees(limits.axis_tolerance_rad):g} deg) near s = "
-            f"{trajectory.s_m[k]:.4f} m"
-        )
-    return {
-        "max_tip_error_m": float(tip_error),
-        "max_axis_error_deg": float(np.degrees(axis_error)),
-        "velocity_usage": usage["speed"],
-        "acceleration_usage": usage["acceleration"],
-        "position_usage": position_usage,
-        # Smooth along the path: every 10th sample (0.2 mm at 20 mm/s) finds its minimum.
-        "min_singularity_measure": float(
-            np.min(robot.compute_singularity_measure(trajectory.q[::10]))
-        ),
-    }
 
 
 def _slow_regions(
