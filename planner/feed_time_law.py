@@ -93,7 +93,7 @@ def compute_feed_time_law(
 
     widen = WIDENING_M
     while True:
-        windows = _windows(bound, grid, widen) if np.any(bound) else []
+        windows = _windows(bound, grid, widen)
         try:
             laws = [solve(first, last) for first, last in windows]
             break

@@ -168,20 +168,6 @@ def compute_tool_from_joints(origin, wrist_offset, tool_length, q):
 
 
 @njit(cache=True, nogil=True)
-def compute_tip_and_axis(origin, wrist_offset, tool_length, q):
-    """Tool tip (N x 3) [m] and tool axis (N x 3) of joints q, without the rotation."""
-    n = q.shape[0]
-    tip = np.empty((n, 3))
-    axis = np.empty((n, 3))
-    for i in range(n):
-        _tip_and_axis_one(
-            origin, wrist_offset, tool_length, q[i, 0], q[i, 1], q[i, 2], q[i, 3], q[i, 4],
-            tip, axis, i,
-        )  # fmt: skip
-    return tip, axis
-
-
-@njit(cache=True, nogil=True)
 def compute_leg_jacobian(origin, base, platform, q):
     """Leg lengths (N x 3) [m] and their derivatives d l / d(a, b, p) (N x 3 x 3)."""
     n = q.shape[0]
