@@ -37,6 +37,10 @@ class PlannerLimits:
         axis_tolerance_rad: Largest tool-axis angle from the surface normal [rad].
         toppra_everywhere: Time the whole path by toppra, not only where a limit binds
             (`feed_time_law.py`: the same law, ~0.05 s per metre slower; for cross-checks).
+        feed_min_m_s: Lowest feed a figuring job's feed profile may command; it sets the
+            longest dwell, 1 / (pitch feed_min) [m/s].
+        feed_max_m_s: Highest feed a figuring job's feed profile may command; it sets the
+            shortest dwell, 1 / (pitch feed_max), an extra uniform removal [m/s].
     """
 
     feed_m_s: float = param(0.020, "m/s", gt=0.0, le=1.0)
@@ -58,9 +62,16 @@ class PlannerLimits:
     path_tolerance_m: float = param(10e-6, "m", gt=0.0, le=1e-2)
     axis_tolerance_rad: float = param(math.radians(0.01), "rad", gt=0.0, le=0.1)
     toppra_everywhere: bool = param(False)
+    feed_min_m_s: float = param(1e-4, "m/s", gt=0.0, le=1.0)
+    feed_max_m_s: float = param(0.05, "m/s", gt=0.0, le=1.0)
 
     def __post_init__(self) -> None:
         check_fields(self, PathError)
+        if self.feed_min_m_s >= self.feed_max_m_s:
+            raise PathError(
+                f"planner.feed_min_m_s = {self.feed_min_m_s!r}: must be below "
+                f"planner.feed_max_m_s = {self.feed_max_m_s!r} [m/s]"
+            )
         norm = math.sqrt(sum(x * x for x in self.home_tool_axis))
         if abs(norm - 1.0) > 1e-6:
             raise PathError(

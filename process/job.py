@@ -35,8 +35,11 @@ from planner import (
     Workpiece,
 )
 from process.exceptions import JobError
+from process.figuring.exceptions import FiguringError
+from process.figuring.setup import FiguringSetup, build_figuring_setup
 from process.job_tables import (
     JOB_PLANT_MODEL,
+    FiguringTable,
     ForceTable,
     JobPlantTable,
     JobTable,
@@ -104,6 +107,7 @@ class Job:
     export: ExportSettings = field(default_factory=ExportSettings)
     preston: PrestonParams = field(default_factory=PrestonParams)
     preview_form_exaggeration: float = 0.0
+    figuring: FiguringSetup | None = None
 
 
 def _variants(kinds: dict[str, type], doc: str, base: type) -> tuple[Any, FieldInfo]:
@@ -147,6 +151,7 @@ JOB_MODEL = compose(
         "preston": table(PrestonParams, "The removal law."),
         "export": table(ExportSettings, "The motion program."),
         "preview": table(PreviewTable, "The preview."),
+        "figuring": table(FiguringTable, "A measured map to correct (deterministic figuring)."),
     },
 )
 """The schema of a job file."""
@@ -258,6 +263,43 @@ def _surface(model: BaseModel | None, base: Path) -> SurfaceModel:
     return _build(SurfaceModel, model, "surface", **given)
 
 
+def _figuring(
+    model: BaseModel,
+    base: Path,
+    path: PathParams,
+    force_N: np.ndarray,
+    tool: ToolParams,
+    preston: PrestonParams,
+    workpiece: Workpiece,
+) -> FiguringSetup:
+    """The `[figuring]` table, its map read and placed (bad files: exit 2 at loading)."""
+    table_ = _build(FiguringTable, model, "figuring")
+    pitch = getattr(path, "pitch_m", None)
+    if pitch is None:
+        kinds = [kind for kind, cls in PATH_KINDS.items() if "pitch_m" in cls.__dataclass_fields__]
+        raise JobError(
+            f"path.kind = {path.kind!r}: a figuring job needs a path of constant pitch, "
+            f"path.kind one of {kinds}"
+        )
+    if force_N.size != 1 or not force_N[0] > 0:
+        raise JobError(
+            f"force.force_N = {force_N.tolist()}: a figuring job needs one constant force "
+            "> 0 (the dwell map is solved for it) [N]"
+        )
+    try:
+        return build_figuring_setup(
+            table_,
+            base,
+            tool=tool,
+            preston=preston,
+            pitch_m=float(pitch),
+            force_N=float(force_N[0]),
+            workpiece_radius_m=workpiece.aperture_radius_m,
+        )
+    except FiguringError as exc:
+        raise JobError(str(exc)) from exc
+
+
 def parse_job(data: dict[str, Any], source: str, base: Path) -> Job:
     """Build a job from parsed TOML (paths relative to `base`).
 
@@ -299,12 +341,20 @@ def parse_job(data: dict[str, Any], source: str, base: Path) -> Job:
     controller = _supervisor_from_plan(controller, file.force, nominal, surface)
     job_table = _build(JobTable, file.job, "job")
     preview = _build(PreviewTable, file.preview, "preview")
+    workpiece = _workpiece(file.workpiece, base)
+    tool = _build(ToolParams, file.tool, "tool")
+    preston = _build(PrestonParams, file.preston, "preston")
+    figuring = (
+        _figuring(file.figuring, base, path, f, tool, preston, workpiece)
+        if file.figuring is not None
+        else None
+    )
     return Job(
         name=job_table.name or Path(source).stem,
         source=source,
         geometry=geometry,
         geometry_path=str(geometry_path) if geometry_path else None,
-        workpiece=_workpiece(file.workpiece, base),
+        workpiece=workpiece,
         path=path,
         planner=planner,
         controller=controller,
@@ -313,10 +363,11 @@ def parse_job(data: dict[str, Any], source: str, base: Path) -> Job:
         force_N=f,
         nominal_piston_m=nominal,
         surface=surface,
-        tool=_build(ToolParams, file.tool, "tool"),
+        tool=tool,
         export=_build(ExportSettings, file.export, "export"),
-        preston=_build(PrestonParams, file.preston, "preston"),
+        preston=preston,
         preview_form_exaggeration=preview.form_error_exaggeration,
+        figuring=figuring,
     )
 
 

@@ -32,7 +32,17 @@ from planner import (
     build_tool_path,
     plan_polishing,
 )
+from process._figuring_run import (
+    FiguringRun,
+    add_preview_maps,
+    compute_job_tif,
+    local_uv,
+    plan_job_figuring,
+    predict_job_figuring,
+)
 from process.background import BackgroundTask
+from process.figuring.outputs import plot_figuring, write_dwell_csv, write_residual_csv
+from process.figuring.tif import write_tif_csv
 from process.force_csv import write_force_csv
 from process.job import Job
 from process.motion_program import build_motion_program
@@ -74,7 +84,7 @@ Progress = Callable[[str], None]
 
 
 RUN_STAGES = (
-    "planning: path, IK, time law, approach and retract, verification",
+    "planning: path, dwell map (figuring), IK, time law, approach and retract, verification",
     "force simulation along the trajectory",
     "Preston removal",
     "exporting the motion program",
@@ -170,6 +180,8 @@ def build_robot_and_path(job: Job) -> tuple[HybridRobot, ToolPath]:
 def plan_job(job: Job) -> PlanResult:
     """The job's trajectory, planned exactly as `run_job` plans it."""
     robot, path = build_robot_and_path(job)
+    if job.figuring is not None:
+        return plan_job_figuring(job, robot, path).plan
     return plan_polishing(robot, path, job.planner)
 
 
@@ -201,7 +213,11 @@ def run_job(
     say(next(stages))
     clock = time.perf_counter()
     robot, path = build_robot_and_path(job)
-    if plan is None:
+    figuring_plan = None
+    if job.figuring is not None:  # the plan follows the dwell map: never a shared one
+        figuring_plan = plan_job_figuring(job, robot, path)
+        plan = figuring_plan.plan
+    elif plan is None:
         plan = plan_polishing(robot, path, job.planner)
     trajectory = plan.trajectory
     timings["planning"] = time.perf_counter() - clock
@@ -241,7 +257,12 @@ def run_job(
     say(next(stages))
     clock = time.perf_counter()
     removal, removal_report = _compute_removal(job, trajectory, trace, signals.f_d)
+    figuring = (
+        predict_job_figuring(job, figuring_plan, trajectory, trace) if figuring_plan else None
+    )
     timings["removal"] = time.perf_counter() - clock
+    if figuring_plan is not None:
+        timings.update({f"figuring_{k}": v for k, v in figuring_plan.runtime_s.items()})
 
     checks = RunChecks(
         force_within_limit=peak <= job.controller.force_limit_N,
@@ -260,6 +281,7 @@ def run_job(
         removal=removal_report,
         program=None,
         runtime_s=timings,
+        figuring=figuring.report if figuring else None,
     )
     if out_dir is None:  # figures only: no program, preview, plots or files
         timings["total"] = time.perf_counter() - start
@@ -267,7 +289,7 @@ def run_job(
 
     # The PNGs are drawn in a child process on another core while this one goes on.
     png_dir = Path(tempfile.mkdtemp(prefix="polishplan-plots-"))
-    plots = BackgroundTask(lambda: _write_plots(job, trajectory, trace, removal, png_dir))
+    plots = BackgroundTask(lambda: _write_plots(job, trajectory, trace, removal, png_dir, figuring))
     try:
         say(next(stages))
         clock = time.perf_counter()
@@ -292,12 +314,20 @@ def run_job(
             real_surface_deviation=lambda points, normals: _real_deviation(job, points, normals),
             exaggeration=job.preview_form_exaggeration,
         )
+        if figuring is not None and job.figuring is not None:
+            add_preview_maps(scene, job, figuring.prediction)
         timings["preview"] = preview_build_s = time.perf_counter() - clock
 
         say(next(stages))
         clock = time.perf_counter()
         with StagedOutput(out_dir) as out:
-            write_trajectory_csv(out.path("trajectory.csv"), trajectory)
+            write_trajectory_csv(
+                out.path("trajectory.csv"), trajectory, local_uv(job, trajectory.tip_position_m)
+            )
+            write_tif_csv(out.path("tif.csv"), compute_job_tif(job))
+            if figuring is not None:
+                write_dwell_csv(out.path("dwell.csv"), figuring.plan.solution)
+                write_residual_csv(out.path("residual.csv"), figuring.prediction)
             out.write_text("program.pmc", export.text)
             clock_preview = time.perf_counter()
             write_preview_html(scene, out.path("preview.html"), title=f"polishplan: {job.name}")
@@ -307,7 +337,7 @@ def run_job(
             clock_plots = time.perf_counter()
             plots.wait()
             timings["waiting_for_plots"] = time.perf_counter() - clock_plots
-            for name in PLOT_NAMES:
+            for name in PLOT_NAMES + (("figuring.png",) if figuring else ()):
                 shutil.move(png_dir / name, out.path(name))
             timings["outputs"] = (
                 time.perf_counter() - clock - (timings["preview"] - preview_build_s)
@@ -341,8 +371,9 @@ def _write_plots(
     trace: ForceTrace,
     removal: RemovalMap,
     directory: Path,
+    figuring: FiguringRun | None = None,
 ) -> None:
-    """removal.png, force.png and trajectory.png into `directory`.
+    """removal.png, force.png, trajectory.png (and figuring.png) into `directory`.
 
     Runs in the plotting child (`BackgroundTask`). matplotlib is imported by this module, not
     in the child: a child that imported it (0.6 s) would be the run's critical path.
@@ -352,7 +383,7 @@ def _write_plots(
         removal.u_m,
         removal.v_m,
         removal.depth_m,
-        _local_uv(job, trajectory.tip_position_m[trajectory.mask("polish")]),
+        local_uv(job, trajectory.tip_position_m[trajectory.mask("polish")]),
         job.workpiece.aperture_radius_m,
         directory / "removal.png",
         title=f"{job.name}: predicted removal (Preston)",
@@ -369,19 +400,21 @@ def _write_plots(
         directory / "trajectory.png",
         title=f"{job.name}: feed and actuators",
     )
+    if figuring is not None:
+        plot_figuring(
+            directory / "figuring.png",
+            figuring.prediction,
+            figuring.plan.solution,
+            title=f"{job.name}: figuring (residual from the delivered samples and force)",
+        )
 
 
 def _real_deviation(job: Job, points_m: np.ndarray, normals: np.ndarray) -> np.ndarray:
     """How far the real surface stands proud of the nominal one at nominal points [m]."""
     real = job.surface.real_workpiece(job.workpiece)
     along_inward = real.intersect(points_m, -normals)
-    form = job.surface.form_error_at(_local_uv(job, points_m), job.workpiece.aperture_radius_m)
+    form = job.surface.form_error_at(local_uv(job, points_m), job.workpiece.aperture_radius_m)
     return -along_inward + form
-
-
-def _local_uv(job: Job, points_m: np.ndarray) -> np.ndarray:
-    m = job.workpiece.placement.matrix
-    return ((points_m - m[:3, 3]) @ m[:3, :3])[:, :2]
 
 
 def _compute_removal(
@@ -392,7 +425,7 @@ def _compute_removal(
     head = PlanetaryHead.from_rpm(
         tool.pad_radius_m, tool.revolution_rpm, tool.rotation_rpm, tool.eccentricity_m
     )
-    uv = _local_uv(job, trajectory.tip_position_m)
+    uv = local_uv(job, trajectory.tip_position_m)
     half = job.workpiece.aperture_radius_m + head.reach_m
     dt = job.controller.dt_s
     common = {"half_width_m": half, "step_m": job.preston.grid_step_m}

@@ -13,10 +13,12 @@ from force_control import ForceSensorParams
 from force_control.scenario import PLANT_MODELS, PlantTable, plant_model
 from planner import Placement
 from process.exceptions import JobError
+from process.figuring.surface_map import TERMS
 from robot_description.schema import check_fields, param
 
 __all__ = [
     "JOB_PLANT_MODEL",
+    "FiguringTable",
     "ForceTable",
     "JobPlantTable",
     "JobTable",
@@ -147,3 +149,50 @@ class JobPlantTable(PlantTable):
 
 JOB_PLANT_MODEL = plant_model(JobPlantTable, "JobPlant")
 """The schema of a job's `[plant]` table."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class FiguringTable:
+    """`[figuring]`: a measured surface map to correct; the feed then follows its dwell map.
+
+    Attributes:
+        measured_surface_file: The measured map, relative to the job file: 4D 4Sight `.h5`,
+            Zygo `.datx`, MetroPro `.dat`, a CSV grid or `.npy` array of heights in metres.
+        clear_aperture_radius_m: Radius of the disk, centred on the workpiece, to correct [m].
+        pixel_size_m: Pixel pitch of the map; overrides the file's, and is required for CSV
+            and `.npy` maps [m].
+        rotation_rad: Turn of the map about the workpiece normal, from +u towards +v [rad].
+        flip_v: Mirror the map's rows (v -> -v) before turning it.
+        remove_terms: Terms fitted by least squares over the clear aperture and removed
+            before the target is formed ("piston", "tilt", "power").
+        apply_wedge: 4Sight `.h5` maps of optical path difference (`lut_type = "opd"`): multiply
+            by the file's `wedge` (0.5 for a surface measured in reflection: the surface error
+            is half the wavefront's); false keeps the file's values as heights.
+        tif_file: A measured tool influence function (`tif.csv` columns du_m, dv_m,
+            depth_rate_m_per_s_per_N), relative to the job file; empty: the Preston model of
+            `[tool]` and `[preston]`.
+        smoothing_cutoff_fraction: The dwell solver's smoothing corner: the dwell's gradient is
+            penalised as much as the residual where the TIF passes this fraction (0: none) [-].
+        max_iterations: The dwell solver's iteration limit.
+        correction_pass: When the first plan's delivered dwell removes differently from the
+            dwell map (by over a quarter of the map's residual RMS), solve the dwell once more
+            for the error less that difference and plan again (one pass).
+        preview_colouring: What the preview colours the workpiece by at first ("residual" or
+            "initial_error"; the other is one click away in the viewer's scene tree).
+    """
+
+    measured_surface_file: str = param(min_length=1, max_length=4096)
+    clear_aperture_radius_m: float = param(unit="m", gt=0.0, le=5.0)
+    pixel_size_m: float | None = param(None, "m", gt=0.0, le=0.1)
+    rotation_rad: float = param(0.0, "rad", ge=-10.0, le=10.0)
+    flip_v: bool = param(False)
+    remove_terms: tuple[str, ...] = param(("piston", "tilt"), choices=TERMS, max_length=3)
+    apply_wedge: bool = param(True)
+    tif_file: str = param("", max_length=4096)
+    smoothing_cutoff_fraction: float = param(0.05, "-", ge=0.0, lt=1.0)
+    max_iterations: int = param(600, "-", ge=1, le=100_000)
+    correction_pass: bool = param(True)
+    preview_colouring: str = param("residual", choices=("residual", "initial_error"))
+
+    def __post_init__(self) -> None:
+        check_fields(self, JobError)

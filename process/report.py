@@ -17,6 +17,7 @@ import numpy as np
 
 from force_control import ForceErrorStatistics, SafetyFigures, StepMetrics
 from planner import PlanReport
+from process.figuring.report import FiguringReport
 from process.motion_program import ProgramExport
 from process.report_values import with_nulls
 from process.staged_output import StagedOutput
@@ -256,6 +257,7 @@ class JobReport:
         removal: The removal prediction.
         program: The motion program (None: not exported, a sweep's figures-only case).
         runtime_s: Time per stage [s].
+        figuring: The figuring figures (None: the job has no `[figuring]`).
     """
 
     job: str
@@ -269,6 +271,7 @@ class JobReport:
     removal: RemovalReport
     program: ProgramReport | None
     runtime_s: Mapping[str, float]
+    figuring: FiguringReport | None = None
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -30,11 +30,22 @@ TRAJECTORY_COLUMNS = (
     "leg1_m",
     "leg2_m",
     "leg3_m",
+    "u_m",
+    "v_m",
 )
 
 
-def write_trajectory_csv(path: str | Path, trajectory: Trajectory) -> None:
-    """Write the trajectory (positions to 0.1 µm, angles to 1 µrad)."""
+def write_trajectory_csv(
+    path: str | Path, trajectory: Trajectory, surface_uv_m: np.ndarray
+) -> None:
+    """Write the trajectory (positions to 0.1 µm, angles to 1 µrad).
+
+    Args:
+        path: The file.
+        trajectory: The delivered trajectory.
+        surface_uv_m: The tool tip in the workpiece's surface coordinates (u, v) at every
+            sample, n x 2 [m].
+    """
     tr = trajectory
     names = np.array(SEGMENTS)[tr.segment]
     columns = [
@@ -46,9 +57,11 @@ def write_trajectory_csv(path: str | Path, trajectory: Trajectory) -> None:
         tr.feed_m_s,
         *tr.q.T,
         *tr.actuators[:, :3].T,
+        *np.asarray(surface_uv_m).T,
     ]
     formats = ["%.4f", "s", "%.7f"] + ["%.7f"] * 3 + ["%.8f"] * 3 + ["%.6f"]
     formats += ["%.8f", "%.8f", "%.7f", "%.8f", "%.8f", "%.7f", "%.7f", "%.7f"]
+    formats += ["%.7f", "%.7f"]
     write_csv_columns(path, TRAJECTORY_COLUMNS, columns, formats)
 
 

@@ -1,7 +1,8 @@
-"""Figuring's files: figuring.png, dwell.csv, residual.csv, tables, report figures.
+"""Figuring's files: figuring.png, dwell.csv, residual.csv, tables.
 
-Tables are CSV or Parquet; the figures are report.json's `figuring`. Each writes one file at
-the path it is given (the job writes into its staging folder, which is renamed into place:
+Tables are CSV or Parquet (report.json's `figuring` figures: `process.figuring.report`).
+Each writes one file at the path it is given (the job writes into its staging folder, which
+is renamed into place:
 `process.staged_output`).
 """
 
@@ -9,19 +10,15 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from process.figuring.dwell_solver import DwellSolution
-from process.figuring.feed_profile import FeedProfile
 from process.figuring.prediction import FiguringPrediction
-from process.figuring.surface_map import PlacedSurface
 from process.tables import write_csv_columns
 
 __all__ = [
     "CSV_MAX_ROWS",
-    "build_figuring_report",
     "plot_figuring",
     "write_dwell_csv",
     "write_residual_csv",
@@ -139,49 +136,3 @@ def plot_figuring(
     fig.subplots_adjust(left=0.05, right=0.97, top=0.84, bottom=0.1, wspace=0.35)
     fig.savefig(path)
     plt.close(fig)
-
-
-def build_figuring_report(
-    surface: PlacedSurface,
-    solution: DwellSolution,
-    prediction: FiguringPrediction,
-    *,
-    clear_aperture_radius_m: float,
-    feed: FeedProfile | None = None,
-) -> dict[str, Any]:
-    """The `figuring` figures of report.json (strict JSON: no NaN)."""
-    report: dict[str, Any] = {
-        "measured_surface_file": surface.raw.source,
-        "file_format": surface.raw.file_format,
-        "file_units": surface.raw.file_units,
-        "pixel_size_m": surface.pixel_size_m,
-        "filled_invalid_nodes": surface.filled_nodes,
-        "clear_aperture_radius_m": clear_aperture_radius_m,
-        "removed_terms": surface.removed_terms,
-        "initial_rms_m": prediction.initial_rms_m,
-        "initial_pv_m": prediction.initial_pv_m,
-        "residual_rms_m": prediction.residual_rms_m,
-        "residual_pv_m": prediction.residual_pv_m,
-        "ideal_residual_rms_m": solution.residual_rms_m,
-        "ideal_residual_pv_m": solution.residual_pv_m,
-        "extra_removal_m": prediction.extra_removal_m,
-        "process_time_s": solution.process_time_s,
-        "min_dwell_s_per_m2": solution.min_dwell_s_per_m2,
-        "max_dwell_s_per_m2": solution.max_dwell_s_per_m2,
-        "force_N": solution.force_N,
-        "solver": {
-            "method": "projected FISTA, FFT convolution",
-            "iterations": solution.iterations,
-            "converged": solution.converged,
-            "time_s": solution.solve_time_s,
-        },
-    }
-    if feed is not None:
-        report["feed"] = {
-            "mean_m_s": float(np.mean(feed.feed_m_s)),
-            "min_m_s": float(np.min(feed.feed_m_s)),
-            "max_m_s": float(np.max(feed.feed_m_s)),
-            "saturated_at_feed_min_fraction": feed.saturated_low_fraction,
-            "saturated_at_feed_max_fraction": feed.saturated_high_fraction,
-        }
-    return report

@@ -22,6 +22,7 @@ FILES = [
     "removal.csv",
     "removal.png",
     "report.json",
+    "tif.csv",
     "trajectory.csv",
     "trajectory.png",
 ]

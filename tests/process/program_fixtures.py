@@ -78,7 +78,8 @@ def export(
     )
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "program.pmc").write_text(program.text)
-    write_trajectory_csv(folder / "trajectory.csv", trajectory)
+    # The fixtures plan on a plate at the world origin: (u, v) = (x, y).
+    write_trajectory_csv(folder / "trajectory.csv", trajectory, trajectory.tip_position_m[:, :2])
     write_force_table(folder / "force.csv", trajectory, force)
     return folder / "program.pmc"
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -39,6 +39,11 @@ class RawSurface:
         file_units: The file's own height unit, in words (e.g. "waves of 632.8 nm").
         file_format: Which reader read it (e.g. "4d_h5").
         source: The file's path.
+        surface_factor: What the file says turns its values into surface heights: 4Sight's
+            `wedge` for optical path difference (`lut_type = "opd"`: 0.5 for a surface
+            measured in reflection, the wavefront error being twice the surface's); 1 where
+            the file stores heights. Not applied to `heights_m`: the job decides
+            (`[figuring] apply_wedge`).
     """
 
     heights_m: FloatArray
@@ -46,6 +51,19 @@ class RawSurface:
     file_units: str
     file_format: str
     source: str
+    surface_factor: float = 1.0
+
+    def as_surface(self) -> RawSurface:
+        """The map with `surface_factor` applied (heights of the surface itself)."""
+        if self.surface_factor == 1.0:
+            return self
+        return replace(
+            self,
+            heights_m=self.heights_m * self.surface_factor,
+            file_units=f"{self.file_units} of optical path difference x wedge "
+            f"{self.surface_factor:g} (surface)",
+            surface_factor=1.0,
+        )
 
 
 def parse_length_m(text: str | bytes, *, source: str, key: str) -> float:
@@ -76,6 +94,7 @@ def finish_raw_surface(
     file_format: str,
     path: str | Path,
     key: str,
+    surface_factor: float = 1.0,
 ) -> RawSurface:
     """Check the shape, the pixel size and that some pixel is valid; invalid pixels -> NaN."""
     source = str(path)
@@ -99,4 +118,5 @@ def finish_raw_surface(
         file_units=file_units,
         file_format=file_format,
         source=source,
+        surface_factor=surface_factor,
     )

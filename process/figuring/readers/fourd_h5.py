@@ -3,10 +3,16 @@
 The group `measurement0/genraw` carries `height_units` (b"wv": waves; also nm, um, mm),
 `wavelength` (b"632.8 nm") and `xpix` (the pixel pitch, b"0.391 mm"), `aspect` (the pixels'
 height over width, 1 for square pixels). Invalid pixels hold the float32 maximum or NaN.
+
+`lut_type = "opd"` says the values are optical path difference (the wavefront), and `wedge`
+is 4Sight's factor from it to the surface (0.5 for a surface in reflection: the light meets
+the error twice). The reader keeps the file's values and reports the factor
+(`RawSurface.surface_factor`); the job applies it (`[figuring] apply_wedge`, default true).
 """
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -67,6 +73,16 @@ def read_4d_h5(path: str | Path) -> RawSurface:
         if attrs.get("xpix")
         else None
     )
+    factor = 1.0
+    if attrs.get("lut_type", "").lower() == "opd" and attrs.get("wedge"):
+        try:
+            factor = float(attrs["wedge"])
+        except ValueError:
+            factor = math.nan
+        if not (math.isfinite(factor) and 0.0 < factor <= 10.0):
+            raise MeasuredSurfaceError(
+                f"{source}: {GROUP} wedge = {attrs['wedge']!r}: must be a number in (0, 10]"
+            )
     data[(data >= 0.999999 * FLOAT32_MAX) | ~np.isfinite(data)] = np.nan
     return finish_raw_surface(
         data * scale,
@@ -75,4 +91,5 @@ def read_4d_h5(path: str | Path) -> RawSurface:
         file_format="4d_h5",
         path=path,
         key=DATASET,
+        surface_factor=factor,
     )

@@ -11,7 +11,6 @@ from PIL import Image
 
 from process.figuring.dwell_solver import solve_dwell
 from process.figuring.outputs import (
-    build_figuring_report,
     plot_figuring,
     write_dwell_csv,
     write_residual_csv,
@@ -19,9 +18,11 @@ from process.figuring.outputs import (
 )
 from process.figuring.prediction import predict_from_dwell
 from process.figuring.readers import RawSurface
+from process.figuring.report import build_figuring_report
 from process.figuring.surface_map import PlacedSurface, grid_axis
 from process.figuring.tif import compute_preston_tif
 from process.removal import PlanetaryHead
+from process.report import to_plain
 from process.tables import read_csv_columns
 
 STEP = 2e-3
@@ -92,8 +93,15 @@ def test_figuring_png_and_report(tmp_path: Path, solved) -> None:
     with Image.open(tmp_path / "figuring.png") as image:
         assert image.size == (1500, 520)
         assert len(np.unique(np.asarray(image.convert("RGB")).reshape(-1, 3), axis=0)) > 100
-    report = build_figuring_report(surface, solution, prediction, clear_aperture_radius_m=0.03)
-    text = json.dumps(report, allow_nan=False)
+    report = build_figuring_report(
+        surface,
+        solution,
+        prediction,
+        clear_aperture_radius_m=0.03,
+        pitch_m=STEP,
+        tif_source="preston",
+    )
+    text = json.dumps(to_plain(report), allow_nan=False)
     back = json.loads(text)
     assert back["residual_rms_m"] == prediction.residual_rms_m
     assert back["removed_terms"] == {"piston": 1e-9}
