@@ -14,7 +14,8 @@
    residual): the dwell is solved once more for the error less the difference, and the path
    is planned again with the new feed. The difference comes mostly from the path's shape,
    its reach and the limits, so the second plan makes about the same one at the same places;
-   it is measured and reported again.
+   it is measured and reported again. If its samples leave more residual at the setpoint
+   force than the first plan's, the first plan is kept.
 
 The removal prediction itself (`predict_from_samples`) is made later from the delivered
 servo samples and the simulated contact force, never from the dwell map.
@@ -79,6 +80,8 @@ class DwellDifference:
             bounds and the discrete lines change [m].
         max_removal_difference_m: Its largest magnitude about the mean [m].
         max_difference_at_uv_m: (u, v) of the largest [m].
+        setpoint_residual_rms_m: The residual RMS the plan's samples leave at the setpoint
+            force (the run's prediction uses the simulated force instead) [m].
     """
 
     asked_time_s: float
@@ -91,6 +94,7 @@ class DwellDifference:
     rms_removal_difference_m: float
     max_removal_difference_m: float
     max_difference_at_uv_m: tuple[float, float]
+    setpoint_residual_rms_m: float
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -103,8 +107,10 @@ class FiguringPlan:
         first_solution: The first dwell map (solved for the measured error itself).
         feed: The feed profile the plan follows.
         first_pass: The delivered dwell's difference on the first plan.
-        corrected_pass: On the corrected plan (None: no correction was made).
+        corrected_pass: On the corrected plan (None: no correction was made). When it left
+            more than the first (at the setpoint force), the first plan is the one kept.
         correction: Why a correction was or was not made.
+        solved: Every dwell map solved (two with a correction).
         runtime_s: Wall time per step [s].
     """
 
@@ -115,6 +121,7 @@ class FiguringPlan:
     first_pass: DwellDifference
     corrected_pass: DwellDifference | None
     correction: str
+    solved: tuple[DwellSolution, ...]
     runtime_s: dict[str, float]
 
 
@@ -171,7 +178,9 @@ def measure_dwell_difference(
     u, v = np.meshgrid(surface.u_m, surface.v_m, indexing="ij")
     reachable = np.where(covered, solution.dwell_s_per_m2, 0.0)
     asked = setup.force_N * h * h * convolve_same(reachable, setup.tif.rate_m_per_s_per_N)
-    difference = convolve_same(deposited, setup.tif.rate_m_per_s_per_N) - asked
+    removal = convolve_same(deposited, setup.tif.rate_m_per_s_per_N)
+    difference = removal - asked
+    left = surface.error_m[surface.aperture] - removal[surface.aperture]
     inside = difference[surface.aperture]
     centred = np.where(surface.aperture, difference - inside.mean(), 0.0)
     iu, iv = np.unravel_index(int(np.argmax(np.abs(centred))), centred.shape)
@@ -187,6 +196,7 @@ def measure_dwell_difference(
         rms_removal_difference_m=float(np.std(inside)),
         max_removal_difference_m=float(np.abs(centred[iu, iv])),
         max_difference_at_uv_m=(float(surface.u_m[iu]), float(surface.v_m[iv])),
+        setpoint_residual_rms_m=float(np.std(left)),
     )
     return report, difference
 
@@ -221,6 +231,7 @@ def plan_figuring(
 
     clock = time.perf_counter()
     first_solution = solve(setup.surface)
+    solved: tuple[DwellSolution, ...] = (first_solution,)
     timings["dwell_solver"] = time.perf_counter() - clock
     clock = time.perf_counter()
     feed = _feed_profile(setup, first_solution, path, limits)
@@ -239,6 +250,7 @@ def plan_figuring(
             first_pass=first,
             corrected_pass=None,
             correction="off (figuring.correction_pass = false)",
+            solved=solved,
             runtime_s=timings,
         )
     if first.rms_removal_difference_m <= limit:
@@ -255,18 +267,47 @@ def plan_figuring(
                 f"is within {CORRECTION_THRESHOLD:g} x the dwell map's residual "
                 f"{first_solution.residual_rms_m:.3g} m RMS"
             ),
+            solved=solved,
             runtime_s=timings,
         )
     del plan  # the first trajectory's memory, before the second is planned
     clock = time.perf_counter()
     target = np.where(setup.surface.aperture, setup.surface.error_m - difference, np.nan)
     solution = solve(dataclasses.replace(setup.surface, error_m=target))
+    solved = (first_solution, solution)
     timings["dwell_solver"] += time.perf_counter() - clock
     clock = time.perf_counter()
     feed = _feed_profile(setup, solution, path, limits)
     plan = plan_polishing(robot, path, limits, feed_profile=feed)
     timings["planning"] += time.perf_counter() - clock
     second, _ = measure_dwell_difference(setup, plan, solution, feed, placement_matrix, limits.dt_s)
+    made = (
+        f"made: the delivered dwell's removal differed by {first.rms_removal_difference_m:.3g} "
+        f"m RMS, over {CORRECTION_THRESHOLD:g} x the dwell map's residual; solved again for "
+        "the error less that difference and planned again"
+    )
+    if second.setpoint_residual_rms_m > first.setpoint_residual_rms_m:
+        # The pass made it worse: plan the first dwell map again (the plan is deterministic;
+        # holding the first trajectory through the second plan would double the memory).
+        del plan
+        clock = time.perf_counter()
+        feed = _feed_profile(setup, first_solution, path, limits)
+        plan = plan_polishing(robot, path, limits, feed_profile=feed)
+        timings["planning"] += time.perf_counter() - clock
+        return FiguringPlan(
+            plan=plan,
+            solution=first_solution,
+            first_solution=first_solution,
+            feed=feed,
+            first_pass=first,
+            corrected_pass=second,
+            correction=(
+                f"{made}, but it left {second.setpoint_residual_rms_m:.3g} m RMS against the "
+                f"first plan's {first.setpoint_residual_rms_m:.3g} m: the first plan is kept"
+            ),
+            solved=solved,
+            runtime_s=timings,
+        )
     return FiguringPlan(
         plan=plan,
         solution=solution,
@@ -275,9 +316,9 @@ def plan_figuring(
         first_pass=first,
         corrected_pass=second,
         correction=(
-            f"made: the delivered dwell's removal differed by {first.rms_removal_difference_m:.3g} "
-            f"m RMS, over {CORRECTION_THRESHOLD:g} x the dwell map's residual; solved again for "
-            "the error less that difference, planned again"
+            f"{made}: the residual at the setpoint force went from "
+            f"{first.setpoint_residual_rms_m:.3g} to {second.setpoint_residual_rms_m:.3g} m RMS"
         ),
+        solved=solved,
         runtime_s=timings,
     )

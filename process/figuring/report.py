@@ -168,9 +168,7 @@ def build_figuring_report(
     solutions = [solution]
     feed = delivered = None
     if plan is not None:
-        solutions = [plan.first_solution] + (
-            [plan.solution] if plan.solution is not plan.first_solution else []
-        )
+        solutions = list(plan.solved)
         last = plan.corrected_pass or plan.first_pass
         feed = _feed(plan.feed, last.slowed_path_fraction, feed_bounds_m_s or (0.0, 0.0))
         delivered = DeliveredDwellReport(
@@ -196,10 +194,8 @@ def build_figuring_report(
         ideal_residual_rms_m=first.residual_rms_m,
         ideal_residual_pv_m=first.residual_pv_m,
         extra_removal_m=prediction.extra_removal_m,
-        process_time_s=(
-            process_time_s if process_time_s is not None else solutions[-1].process_time_s
-        ),
-        asked_process_time_s=solutions[-1].process_time_s,
+        process_time_s=(process_time_s if process_time_s is not None else solution.process_time_s),
+        asked_process_time_s=(plan.solution if plan else solution).process_time_s,
         min_dwell_s_per_m2=first.min_dwell_s_per_m2,
         max_dwell_s_per_m2=first.max_dwell_s_per_m2,
         force_N=first.force_N,
