@@ -74,7 +74,7 @@ def test_mirror_job_loads() -> None:
             "stiffness_N_per_m = -1.0",
             r"surface\.stiffness_N_per_m = -1\.0: must be a number in \(0, 1e\+09\] \[N/m\]",
         ),
-        ("[job]", "[jobs]\n[job]", r"jobs: unknown key \(allowed: export, force"),
+        ("[job]", "[jobs]\n[job]", r"jobs: unknown key \(allowed: export, figuring, force"),
     ],
 )
 def test_bad_jobs_name_the_key(tmp_path: Path, old: str, new: str, pattern: str) -> None:
