@@ -2,7 +2,8 @@
 
 The default job over stiffness, height error and noise seed (one shared plan). The same cases
 run three ways, alternately in each repeat so the machine's load hits them alike:
-- inline: `run_case` in a loop in this process (the cases' own work, no Dask);
+- inline: `plan_case` once and `run_case` in a loop in this process (the sweep's own work: its
+  shared plan and its cases, no Dask);
 - on a warm LocalCluster of 1 worker, and of 2 (worker start, imports, numba kernels and the
   plan fetch done by a warm-up sweep first; fresh output folders, so nothing is resumed).
 Overhead per case = sweep wall x workers / cases - inline wall / cases. The sweep wall runs from
@@ -55,9 +56,12 @@ def _sweep(folder: Path, cases: int, seed: int) -> Sweep:
 
 
 def _inline(sweep: Sweep) -> tuple[float, float]:
-    """Wall and CPU time [s] of the cases run in a loop in this thread (the plan excluded)."""
-    shared = plan_case(sweep.cases[0].data, str(sweep.job_path))
+    """Wall and CPU time [s] of the shared plan and the cases, in a loop in this thread.
+
+    The same work as the sweep does: its one shared plan, then every case.
+    """
     start, cpu = time.perf_counter(), time.thread_time()
+    shared = plan_case(sweep.cases[0].data, str(sweep.job_path))
     for case in sweep.cases:
         run_case(
             CaseTask(case.index, case.case_hash, case.values, case.data, str(sweep.job_path), None),
@@ -186,13 +190,13 @@ def main() -> None:
     print(f"throughput 2 workers / 1 worker: {ratio:.2f}x (target 1.7x)")
     # CPU time does not depend on what else runs on the machine (wall time does).
     work = statistics.median(cpu["inline"])
-    print(f"CPU per case [ms]: the case's own work (inline) {1e3 * work:.1f}")
+    print(f"CPU per case [ms]: its own work and its share of the plan (inline) {1e3 * work:.1f}")
     for name in ("1", "2"):
         on_workers = statistics.median(cpu[f"{name}w"])
         here = statistics.median(cpu[f"{name}c"])
         print(
             f"  {name} worker(s): on the workers {1e3 * on_workers:.1f} "
-            f"(overhead {1e3 * (on_workers - work):+.1f}, the shared plan included), "
+            f"(overhead {1e3 * (on_workers - work):+.1f}), "
             f"client and scheduler {1e3 * here:.1f}"
         )
     busy = statistics.median(cpu["2w"]) + statistics.median(cpu["2c"])

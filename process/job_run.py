@@ -37,7 +37,12 @@ from process.force_csv import write_force_csv
 from process.job import Job
 from process.motion_program import build_motion_program
 from process.plots import plot_force, plot_removal, plot_trajectory
-from process.removal import PlanetaryHead, RemovalMap, compute_removal_map
+from process.removal import (
+    PlanetaryHead,
+    RemovalMap,
+    compute_removal_map,
+    compute_removal_map_shared,
+)
 from process.report import (
     ForceErrorEffect,
     ForceReport,
@@ -398,7 +403,7 @@ def _compute_removal(
     common = {"half_width_m": half, "step_m": job.preston.grid_step_m}
     k_p = job.preston.coefficient_m2_per_N
     actual = compute_removal_map(head, k_p, uv, trace.f_contact_N, dt, **common)
-    ideal = compute_removal_map(head, k_p, uv, desired_N, dt, **common)
+    ideal = compute_removal_map_shared(head, k_p, uv, desired_N, dt, **common)  # sweeps
     polish = trajectory.mask("polish")
     step = job.preston.grid_step_m
     index = np.clip(

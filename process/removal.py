@@ -17,7 +17,10 @@ TIF convolved with the force-weighted dwell of the tool on the workpiece's (u, v
 
 from __future__ import annotations
 
+import functools
+import hashlib
 import math
+from collections import OrderedDict
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -29,6 +32,7 @@ __all__ = [
     "PlanetaryHead",
     "RemovalMap",
     "compute_removal_map",
+    "compute_removal_map_shared",
     "compute_tif_grid",
     "compute_tif_radial",
     "convolve_same",
@@ -82,8 +86,15 @@ class PlanetaryHead:
 def compute_tif_grid(head: PlanetaryHead, step_m: float) -> tuple[FloatArray, FloatArray]:
     """<|v| [under the pad]>_phi on a square grid centred on the tool axis [m/s].
 
-    Returns the kernel (2n+1 x 2n+1) and its axis coordinates [m].
+    Returns the kernel (2n+1 x 2n+1) and its axis coordinates [m], both read-only: they are
+    computed once per head and step in a process (~0.1 s each, and a run needs two maps; a
+    sweep's worker, every case) and shared.
     """
+    return _tif_grid(head, float(step_m))
+
+
+@functools.lru_cache(maxsize=16)
+def _tif_grid(head: PlanetaryHead, step_m: float) -> tuple[FloatArray, FloatArray]:
     n = math.ceil(head.reach_m / step_m) + 1
     axis = np.arange(-n, n + 1) * step_m
     x, y = np.meshgrid(axis, axis, indexing="ij")
@@ -96,7 +107,10 @@ def compute_tif_grid(head: PlanetaryHead, step_m: float) -> tuple[FloatArray, Fl
         inside = (x - cx) ** 2 + (y - cy) ** 2 <= r2
         speed = np.hypot(a * x - b * cx, a * y - b * cy)
         total += np.where(inside, speed, 0.0)
-    return total / PHASES, axis  # type: ignore[return-value]  # numpy stubs: floating[Any]
+    kernel = total / PHASES
+    kernel.setflags(write=False)
+    axis.setflags(write=False)
+    return kernel, axis  # type: ignore[return-value]  # numpy stubs: floating[Any]
 
 
 def compute_tif_radial(head: PlanetaryHead, radius_m: float) -> float:
@@ -159,21 +173,26 @@ def deposit_bilinear(uv_m: FloatArray, weight: FloatArray, axis_m: FloatArray) -
     """
     step = float(axis_m[1] - axis_m[0])
     size = axis_m.size
-    grid = np.zeros((size, size))
     gx = (np.asarray(uv_m)[:, 0] - axis_m[0]) / step
     gy = (np.asarray(uv_m)[:, 1] - axis_m[0]) / step
     keep = (gx >= 0) & (gy >= 0) & (gx < size - 1) & (gy < size - 1) & (weight > 0)
     gx, gy, weight = gx[keep], gy[keep], weight[keep]
-    i, j = np.floor(gx).astype(int), np.floor(gy).astype(int)
+    i, j = np.floor(gx).astype(np.intp), np.floor(gy).astype(np.intp)
     fx, fy = gx - i, gy - j
-    for di, dj, w in (
-        (0, 0, (1 - fx) * (1 - fy)),
-        (1, 0, fx * (1 - fy)),
-        (0, 1, (1 - fx) * fy),
-        (1, 1, fx * fy),
-    ):
-        np.add.at(grid, (i + di, j + dj), weight * w)
-    return grid
+    node = i * size + j
+    # One bincount over the four corners in turn: each node sums its contributions in the
+    # same order as four np.add.at passes would (identical to the last bit), ~5x faster.
+    nodes = np.concatenate((node, node + size, node + 1, node + size + 1))
+    weights = np.concatenate(
+        (
+            weight * ((1 - fx) * (1 - fy)),
+            weight * (fx * (1 - fy)),
+            weight * ((1 - fx) * fy),
+            weight * (fx * fy),
+        )
+    )
+    grid = np.bincount(nodes, weights, minlength=size * size).astype(np.float64, copy=False)
+    return grid.reshape(size, size)
 
 
 def compute_removal_map(
@@ -199,3 +218,46 @@ def compute_removal_map(
     # The FFT leaves round-off of ~1e-16 of the peak where nothing was removed: clear it.
     depth[depth < 1e-12 * max(float(np.max(depth)), 0.0)] = 0.0
     return RemovalMap(axis, axis, depth)  # type: ignore[arg-type]  # numpy stubs: floating[Any]
+
+
+_SHARED_MAPS: OrderedDict[bytes, RemovalMap] = OrderedDict()
+SHARED_MAPS_KEPT = 4
+
+
+def compute_removal_map_shared(
+    head: PlanetaryHead,
+    preston_m2_per_N: float,
+    uv_m: FloatArray,
+    force_N: FloatArray,
+    dt_s: float,
+    *,
+    half_width_m: float,
+    step_m: float = 1e-3,
+) -> RemovalMap:
+    """`compute_removal_map`, computed once per process for the same inputs (read-only).
+
+    A job's ideal removal (the desired force along the plan) is the same in every case of a
+    sweep that varies only the surface, the sensor or the gains: its worker computes it once.
+    The inputs are identified by content (a BLAKE2 digest of the arrays and the parameters,
+    ~2 ms for a 90 000-sample job), so a different plan or force profile never gets a stale map.
+    """
+    uv = np.ascontiguousarray(uv_m, dtype=np.float64)
+    force = np.ascontiguousarray(force_N, dtype=np.float64)
+    digest = hashlib.blake2b(digest_size=32)
+    digest.update(repr((head, preston_m2_per_N, dt_s, half_width_m, step_m, uv.shape)).encode())
+    digest.update(uv.tobytes())
+    digest.update(force.tobytes())
+    key = digest.digest()
+    found = _SHARED_MAPS.get(key)
+    if found is not None:
+        _SHARED_MAPS.move_to_end(key)
+        return found
+    result = compute_removal_map(
+        head, preston_m2_per_N, uv, force, dt_s, half_width_m=half_width_m, step_m=step_m
+    )
+    for array in result:
+        array.setflags(write=False)
+    _SHARED_MAPS[key] = result
+    while len(_SHARED_MAPS) > SHARED_MAPS_KEPT:
+        _SHARED_MAPS.popitem(last=False)
+    return result

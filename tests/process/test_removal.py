@@ -8,7 +8,15 @@ import numpy as np
 import pytest
 from scipy.signal import fftconvolve
 
-from process.removal import PlanetaryHead, compute_removal_map, compute_tif_radial, convolve_same
+from process.removal import (
+    PlanetaryHead,
+    compute_removal_map,
+    compute_removal_map_shared,
+    compute_tif_grid,
+    compute_tif_radial,
+    convolve_same,
+    deposit_bilinear,
+)
 
 K_P = 1e-13
 HEAD = PlanetaryHead.from_rpm(0.02, 60.0, 300.0, 0.01)
@@ -78,3 +86,54 @@ def test_fft_convolution_equals_scipys(a_shape, k_shape) -> None:
     np.testing.assert_allclose(
         convolve_same(a, kernel), fftconvolve(a, kernel, mode="same"), rtol=0, atol=1e-12
     )
+
+
+def test_deposit_equals_an_explicit_sum_over_the_samples() -> None:
+    rng = np.random.default_rng(3)
+    axis = np.arange(-6, 7) * 0.01
+    uv = rng.uniform(-0.07, 0.07, (400, 2))  # some outside the grid: dropped
+    weight = rng.uniform(-0.5, 2.0, 400)  # some <= 0: dropped
+    expected = np.zeros((axis.size, axis.size))
+    for (u, v), w in zip(uv, weight, strict=True):
+        gx, gy = (u - axis[0]) / 0.01, (v - axis[0]) / 0.01
+        if w <= 0 or not (0 <= gx < axis.size - 1 and 0 <= gy < axis.size - 1):
+            continue
+        i, j = int(gx), int(gy)
+        fx, fy = gx - i, gy - j
+        expected[i, j] += w * (1 - fx) * (1 - fy)
+        expected[i + 1, j] += w * fx * (1 - fy)
+        expected[i, j + 1] += w * (1 - fx) * fy
+        expected[i + 1, j + 1] += w * fx * fy
+    np.testing.assert_allclose(deposit_bilinear(uv, weight, axis), expected, rtol=1e-12, atol=1e-15)
+
+
+def test_the_shared_map_is_the_map_and_never_stale() -> None:
+    rng = np.random.default_rng(4)
+    uv = rng.uniform(-0.02, 0.02, (500, 2))
+    force = rng.uniform(5.0, 15.0, 500)
+    args = {"half_width_m": 0.06, "step_m": STEP}
+    first = compute_removal_map_shared(HEAD, K_P, uv, force, 1e-3, **args)
+    np.testing.assert_array_equal(
+        first.depth_m, compute_removal_map(HEAD, K_P, uv, force, 1e-3, **args).depth_m
+    )
+    assert compute_removal_map_shared(HEAD, K_P, uv.copy(), force.copy(), 1e-3, **args) is first
+    assert not first.depth_m.flags.writeable  # shared: nobody may change it
+    changed = force.copy()
+    changed[250] += 1.0  # one sample's force differs: a new map
+    other = compute_removal_map_shared(HEAD, K_P, uv, changed, 1e-3, **args)
+    assert other is not first
+    np.testing.assert_array_equal(
+        other.depth_m, compute_removal_map(HEAD, K_P, uv, changed, 1e-3, **args).depth_m
+    )
+    moved = uv.copy()
+    moved[0, 0] += 1e-6
+    assert compute_removal_map_shared(HEAD, K_P, moved, force, 1e-3, **args) is not first
+    assert compute_removal_map_shared(HEAD, K_P, uv, force, 2e-3, **args) is not first
+
+
+def test_the_tif_is_computed_once_per_head_and_step_and_read_only() -> None:
+    kernel, axis = compute_tif_grid(HEAD, STEP)
+    assert compute_tif_grid(HEAD, STEP)[0] is kernel
+    assert not kernel.flags.writeable and not axis.flags.writeable
+    other = PlanetaryHead.from_rpm(0.02, 60.0, 310.0, 0.01)
+    assert compute_tif_grid(other, STEP)[0] is not kernel
