@@ -107,7 +107,7 @@ def estimator_step(p: np.ndarray, s: np.ndarray, f: float, y: float, onset: bool
     s[S_E_HAT] = e
 
 
-@njit(cache=False, inline=True)  # calls across files: see _jit.njit
+@njit(inline=True)
 def adaptive_step(
     p: np.ndarray,
     s: np.ndarray,

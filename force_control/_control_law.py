@@ -74,7 +74,7 @@ def front_step(p: np.ndarray, s: np.ndarray, f_measured: float, f_desired: float
     return f_d
 
 
-@njit(cache=False, inline=True)  # calls across files: see _jit.njit
+@njit(inline=True)
 def controller_step(
     params: tuple, states: tuple, f_measured: float, y: float, f_desired: float
 ) -> float:
@@ -111,7 +111,7 @@ def controller_step(
     return u
 
 
-@njit(cache=False, inline=True)
+@njit(inline=True)
 def record_sample(
     out: np.ndarray,
     k: int,
@@ -134,7 +134,7 @@ def record_sample(
     out[k, OUT_F_S] = sf[S_F_S]
 
 
-@njit(cache=False)
+@njit
 def run_linear_loop(
     params: tuple,
     states: tuple,

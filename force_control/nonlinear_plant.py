@@ -295,7 +295,7 @@ def linearize(params: NonlinearPlantParams, position_m: float, pressure_Pa: floa
     )
 
 
-@njit(cache=False)  # calls across files: see _jit.njit
+@njit
 def run_nonlinear_loop(
     c: np.ndarray,
     params: tuple,
