@@ -85,7 +85,8 @@ def test_figuring_job_writes_its_files(tmp_path: Path) -> None:
         'pixel_size_m = 0.001\npreview_colouring = "initial_error"\n'
     )
     out = tmp_path / "out"
-    assert polishplan(["run", str(tmp_path / "job.toml"), "--out", str(out)]) == 0
+    result = run_job(load_job(tmp_path / "job.toml"), out)
+    assert result.passed
     names = {p.name for p in out.iterdir()}
     assert {"dwell.csv", "residual.csv", "figuring.png", "tif.csv", "trajectory.csv"} <= names
     report = json.loads((out / "report.json").read_text())["figuring"]
@@ -99,8 +100,12 @@ def test_figuring_job_writes_its_files(tmp_path: Path) -> None:
     assert np.all(dwell["dwell_s_per_m2"] >= report["min_dwell_s_per_m2"] * (1 - 1e-6))
     for key in ("initial_pv_m", "residual_pv_m", "extra_removal_m", "process_time_s", "feed"):
         assert key in report
-    html = (out / "preview.html").read_text()
-    assert "initial_error" in html and "residual" in html
+    # The preview's two layers: the one the job names is shown, the other one hidden.
+    scene = result.scene
+    assert scene is not None
+    assert {"figuring/initial_error", "figuring/residual"} <= set(scene.objects)
+    visible = {name: value for name, key, value in scene.properties if key == "visible"}
+    assert visible == {"figuring/initial_error": True, "figuring/residual": False}
 
 
 def test_u_v_columns_are_the_tip_on_the_surface_of_a_turned_and_shifted_plate(
@@ -112,7 +117,7 @@ def test_u_v_columns_are_the_tip_on_the_surface_of_a_turned_and_shifted_plate(
             "diameter_m": 0.4,
             "placement": {"translation_m": [0.03, -0.02, 0.01], "rpy_rad": [0.0, 0.0, 0.7]},
         },
-        "path": {"outer_radius_m": 0.12, "inner_radius_m": 0.08},
+        "path": {"outer_radius_m": 0.12, "inner_radius_m": 0.07},
     }
     job = parse_job(data, "uv.toml", tmp_path)
     plan = plan_job(job)

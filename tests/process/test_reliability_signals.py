@@ -29,6 +29,7 @@ RUN_FILES = {
     "removal.csv",
     "removal.png",
     "report.json",
+    "tif.csv",
     "trajectory.csv",
     "trajectory.png",
 }
