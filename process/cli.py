@@ -326,12 +326,25 @@ def _run_locked(args: argparse.Namespace, folder: Path, budget: int) -> int:
         ),
         ("runtime", f"{time.perf_counter() - clock['t']:.2f} s"),
         ("motion program", _program_line(report.program)),
+    ]
+    figuring = report.figuring
+    if figuring is not None:
+        rows.append(
+            (
+                "figuring",
+                f"{figuring.initial_rms_m * 1e9:.2f} -> {figuring.residual_rms_m * 1e9:.2f} nm RMS "
+                f"(the dwell map alone: {figuring.ideal_residual_rms_m * 1e9:.2f} nm), "
+                f"{figuring.process_time_s / 3600:.2f} h of dwell",
+            )
+        )
+    extra = ", dwell.csv, residual.csv, figuring.png" if figuring is not None else ""
+    rows.append(
         (
             "outputs",
-            f"{args.out}/{{trajectory.csv, program.pmc, force.csv, removal.csv, report.json, "
-            "force.png, trajectory.png, removal.png, preview.html}",
-        ),
-    ]
+            f"{args.out}/{{trajectory.csv, program.pmc, force.csv, removal.csv, tif.csv, "
+            f"report.json, force.png, trajectory.png, removal.png, preview.html{extra}}}",
+        )
+    )
     _print_table(rows)
     print(f"  preview: {Path(args.out).resolve() / 'preview.html'} (standalone, opens offline)")
     code = EXIT_OK
