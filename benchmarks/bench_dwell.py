@@ -1,12 +1,21 @@
 """Dwell solver speed (issue 12's benchmark), measured side by side.
 
-- The FFT solver (`process.figuring.dwell_solver`, defaults) against
-  `scipy.optimize.lsq_linear` (trf, lsmr) on the explicit TIF matrix (sparse: the TIF's
-  support) of a 100 mm case, the same objective: data rows over the aperture, a free piston
-  column, the same smoothing rows, the same bounds; at 2 mm: times (lsq_linear's
-  includes building its matrix), ratio, residuals (`--fine` adds the 1 mm case).
+- The FFT solver (`process.figuring.dwell_solver.solve_dwell`, defaults) against
+  `scipy.optimize.lsq_linear` (trf, lsmr) on the explicit sparse matrix of the very objective
+  the solver iterates on (`DwellProblem.build_explicit_system`: data rows over the aperture,
+  a free piston column, the same smoothing rows, the same lower bound tau_min and no upper
+  one) for a 100 mm aperture at 2 mm, 5 seeds (`--fine`: at 1 mm, 1 seed).
+  Times: the FFT solver's is its whole call (problem set-up, iterations, float64 recompute),
+  after one warm-up call that loads its numba kernels (the cold first call is printed too);
+  lsq_linear's is its solve alone, the matrix build shown beside it and excluded from the
+  ratio (the ratio including it is printed as well). BLAS is pinned to 1 thread before numpy
+  loads (`--blas-threads N` to change it): lsq_linear's sparse products do not use BLAS, its
+  dense vector work is too small to gain from threads, and on this shared 2-core machine
+  unpinned threads only contend. The ratio is stated per seed and as the worst over the
+  seeds where lsq_linear converged; seeds where it stopped on its iteration limit (200) are
+  listed apart.
 - The FFT solver alone on a 400 mm map at 1 mm and on a 1 m map at 1 mm (10^6 pixels).
-Maps: low-order Zernike terms plus a mid-frequency ripple, 5 seeds for the 100 mm case.
+Maps: low-order Zernike terms plus a mid-frequency ripple.
 Run: `.venv/bin/python benchmarks/bench_dwell.py` (`--quick`: one seed of the 100 mm case).
 """
 
@@ -14,17 +23,22 @@ from __future__ import annotations
 
 import os
 import sys
-import time
 
-import numpy as np
-import scipy.sparse
-from scipy.optimize import lsq_linear
+_THREADS = sys.argv[sys.argv.index("--blas-threads") + 1] if "--blas-threads" in sys.argv else "1"
+for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_name] = _THREADS
 
-from process.figuring.dwell_solver import compute_problem_scales, solve_dwell
-from process.figuring.readers import RawSurface
-from process.figuring.surface_map import PlacedSurface, grid_axis
-from process.figuring.tif import compute_preston_tif
-from process.removal import PlanetaryHead
+import time  # noqa: E402
+from typing import NamedTuple  # noqa: E402
+
+import numpy as np  # noqa: E402
+from scipy.optimize import lsq_linear  # noqa: E402
+
+from process.figuring.dwell_solver import build_dwell_problem, solve_dwell  # noqa: E402
+from process.figuring.readers import RawSurface  # noqa: E402
+from process.figuring.surface_map import PlacedSurface, grid_axis  # noqa: E402
+from process.figuring.tif import compute_preston_tif  # noqa: E402
+from process.removal import PlanetaryHead  # noqa: E402
 
 HEAD = PlanetaryHead.from_rpm(0.02, 60.0, 300.0, 0.01)
 FORCE_N = 10.0
@@ -67,62 +81,26 @@ def synthetic_surface(radius_m: float, step_m: float, seed: int, tif_radius_m: f
     )
 
 
-def explicit_lsq(surface: PlacedSurface, tif) -> tuple[float, float, str]:
-    """lsq_linear on the explicit matrix of the solver's objective: (time [s], residual RMS)."""
-    h = surface.step_m
-    u, v = np.meshgrid(surface.u_m, surface.v_m, indexing="ij")
-    region = np.hypot(u, v) <= float(np.max(np.hypot(u, v)[surface.aperture])) + tif.radius_m + 1e-9
-    z = surface.error_m[surface.aperture]
-    z_scale, tau_scale, mu = compute_problem_scales(z, tif, FORCE_N, 0.05)
+class LsqResult(NamedTuple):
+    build_s: float
+    solve_s: float
+    rms_m: float
+    objective: float
+    process_time_s: float
+    status: str
+    converged: bool
+
+
+def explicit_lsq(surface: PlacedSurface, tif) -> LsqResult:
+    """lsq_linear on the explicit matrix of the solver's own objective (module docstring)."""
     clock = time.perf_counter()
-    kernel = tif.rate_m_per_s_per_N
-    c = kernel.shape[0] // 2
-    rows_index = np.full(u.shape, -1)
-    rows_index[surface.aperture] = np.arange(z.size)
-    cols_index = np.full(u.shape, -1)
-    cols_index[region] = np.arange(int(region.sum()))
-    ai, aj = np.nonzero(surface.aperture)
-    rows, cols, values = [], [], []
-    for di in range(-c, c + 1):  # removal at node i from dwell at node i - d: K[d + c]
-        for dj in range(-c, c + 1):
-            k = kernel[di + c, dj + c]
-            if k <= 0:
-                continue
-            si, sj = ai - di, aj - dj
-            ok = (si >= 0) & (sj >= 0) & (si < u.shape[0]) & (sj < u.shape[1])
-            col = cols_index[si[ok], sj[ok]]
-            keep = col >= 0
-            rows.append(rows_index[ai[ok], aj[ok]][keep])
-            cols.append(col[keep])
-            values.append(np.full(int(keep.sum()), k))
-    scale = FORCE_N * h * h * tau_scale / (z_scale * np.sqrt(z.size))
-    n_x = int(region.sum())
-    data = scipy.sparse.csr_matrix(
-        (np.concatenate(values) * scale, (np.concatenate(rows), np.concatenate(cols))),
-        shape=(z.size, n_x),
-    )
-    piston = np.full((z.size, 1), 1.0 / np.sqrt(z.size))  # c in units of z_scale
-    pairs = []
-    for shift in ((1, 0), (0, 1)):
-        a = cols_index[: u.shape[0] - shift[0], : u.shape[1] - shift[1]]
-        b = cols_index[shift[0] :, shift[1] :]
-        both = (a >= 0) & (b >= 0)
-        pairs.append((a[both], b[both]))
-    first = np.concatenate([p[0] for p in pairs])
-    second = np.concatenate([p[1] for p in pairs])
-    m = first.size
-    smooth = scipy.sparse.csr_matrix(
-        (
-            np.concatenate([np.full(m, np.sqrt(mu)), np.full(m, -np.sqrt(mu))]),
-            (np.concatenate([np.arange(m), np.arange(m)]), np.concatenate([second, first])),
-        ),
-        shape=(m, n_x),
-    )
-    matrix = scipy.sparse.vstack(
-        [scipy.sparse.hstack([data, piston]), scipy.sparse.hstack([smooth, np.zeros((m, 1))])]
-    ).tocsr()
-    target = np.concatenate([z / (z_scale * np.sqrt(z.size)), np.zeros(m)])
-    lower = np.concatenate([np.full(n_x, TAU_MIN / tau_scale), [-np.inf]])
+    setup = build_dwell_problem(surface, tif, force_N=FORCE_N)
+    problem = setup.problem
+    matrix, target = problem.build_explicit_system()
+    build_s = time.perf_counter() - clock
+    n_x = matrix.shape[1] - 1
+    lower = np.concatenate([np.full(n_x, TAU_MIN / setup.tau_scale), [-np.inf]])
+    clock = time.perf_counter()
     result = lsq_linear(
         matrix,
         target,
@@ -131,29 +109,67 @@ def explicit_lsq(surface: PlacedSurface, tif) -> tuple[float, float, str]:
         lsmr_tol="auto",
         max_iter=200,
     )
-    elapsed = time.perf_counter() - clock
+    solve_s = time.perf_counter() - clock
     x = result.x[:n_x]
-    residual = z - (data @ x) * (z_scale * np.sqrt(z.size))
-    residual -= residual.mean()
-    status = f"{result.nit} it, status {result.status}"
-    return elapsed, float(np.sqrt(np.mean(residual**2))), status
+    data = matrix[: problem.n_a, :n_x] @ x - target[: problem.n_a]
+    residual = (data - data.mean()) * np.sqrt(problem.n_a) * setup.z_scale
+    return LsqResult(
+        build_s=build_s,
+        solve_s=solve_s,
+        rms_m=float(np.sqrt(np.mean(residual**2))),
+        objective=0.5 * float(np.sum((matrix @ result.x - target) ** 2)),
+        process_time_s=float(np.sum(x) * setup.tau_scale * surface.step_m**2),
+        status=f"{result.nit} it, status {result.status}",
+        converged=result.status > 0,
+    )
+
+
+def objective_of(surface: PlacedSurface, tif, dwell: np.ndarray) -> float:
+    """The scaled objective f at a dwell map (the same f lsq_linear reports)."""
+    setup = build_dwell_problem(surface, tif, force_N=FORCE_N)
+    x = np.zeros(setup.problem.shape, np.float32)
+    n_u, n_v = dwell.shape
+    x[:n_u, :n_v] = dwell / setup.tau_scale
+    return setup.problem.value_gradient(x)[0]
 
 
 def compare(step_m: float, seeds: range) -> None:
     tif = compute_preston_tif(HEAD, 1e-13, step_m)
-    print(f"100 mm aperture at {step_m * 1e3:g} mm:")
+    print(f"100 mm aperture at {step_m * 1e3:g} mm (BLAS threads: {_THREADS}):")
+    ratios: list[tuple[float, int]] = []
+    unconverged: list[tuple[float, int]] = []
     for seed in seeds:
         surface = synthetic_surface(0.05, step_m, seed, tif.radius_m)
         clock = time.perf_counter()
         ours = solve_dwell(surface, tif, force_N=FORCE_N, min_dwell_s_per_m2=TAU_MIN)
         t_ours = time.perf_counter() - clock
-        t_lsq, rms_lsq, status = explicit_lsq(surface, tif)
+        lsq = explicit_lsq(surface, tif)
+        f_ours = objective_of(surface, tif, ours.dwell_s_per_m2)
+        ratio = lsq.solve_s / t_ours
         print(
-            f"  seed {seed}: initial {ours.initial_rms_m * 1e9:6.2f} nm RMS | FFT solver "
-            f"{t_ours:6.3f} s, {ours.iterations} it, residual {ours.residual_rms_m * 1e9:.4f} nm"
-            f" | lsq_linear {t_lsq:7.2f} s ({status}), residual {rms_lsq * 1e9:.4f} nm | "
-            f"{t_lsq / t_ours:6.0f}x faster, residual {ours.residual_rms_m / rms_lsq - 1:+.1%}"
+            f"  seed {seed}: initial {ours.initial_rms_m * 1e9:6.2f} nm RMS, "
+            f"grid {surface.u_m.size}^2, {int(ours.region.sum())} dwell nodes\n"
+            f"    FFT solver  {t_ours:7.3f} s, {ours.iterations} it: residual "
+            f"{ours.residual_rms_m * 1e9:.4f} nm, objective {f_ours:.6e}, dwell "
+            f"{ours.process_time_s:6.0f} s\n"
+            f"    lsq_linear  {lsq.solve_s:7.2f} s (+ {lsq.build_s:.2f} s matrix build; "
+            f"{lsq.status}): residual {lsq.rms_m * 1e9:.4f} nm, objective "
+            f"{lsq.objective:.6e}, dwell {lsq.process_time_s:6.0f} s\n"
+            f"    -> {ratio:5.0f}x faster ({(lsq.solve_s + lsq.build_s) / t_ours:.0f}x "
+            f"with the build), residual {ours.residual_rms_m / lsq.rms_m - 1:+.1%} of "
+            f"lsq_linear's, dwell time {ours.process_time_s / lsq.process_time_s - 1:+.1%}"
         )
+        (ratios if lsq.converged else unconverged).append((ratio, seed))
+    load = os.getloadavg()
+    if ratios:
+        worst = min(ratios)
+        print(
+            f"  worst over the {len(ratios)} seeds where lsq_linear converged: "
+            f"{worst[0]:.0f}x (seed {worst[1]})"
+        )
+    for ratio, seed in unconverged:
+        print(f"  seed {seed}: lsq_linear stopped on its iteration limit ({ratio:.0f}x)")
+    print(f"  load average {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} on {os.cpu_count()} cores")
 
 
 def large(radius_m: float) -> None:
@@ -167,14 +183,32 @@ def large(radius_m: float) -> None:
         f"{int(surface.aperture.sum())} aperture nodes): {elapsed:.2f} s wall, {cpu:.2f} s CPU "
         f"(load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores), "
         f"{solution.iterations} it, {solution.initial_rms_m * 1e9:.2f} -> "
-        f"{solution.residual_rms_m * 1e9:.3f} nm RMS"
+        f"{solution.residual_rms_m * 1e9:.4f} nm RMS (optimum "
+        f"{solution.optimum_residual_rms_m * 1e9:.4f}), dwell {solution.process_time_s:.0f} s"
+    )
+
+
+def warm_up() -> None:
+    """One small solve: loads the numba kernels (compiled on a first run, then cached)."""
+    tif = compute_preston_tif(HEAD, 1e-13, 2e-3)
+    clock = time.perf_counter()
+    solve_dwell(
+        synthetic_surface(0.05, 2e-3, 99, tif.radius_m),
+        tif,
+        force_N=FORCE_N,
+        min_dwell_s_per_m2=TAU_MIN,
+    )
+    print(
+        f"warm-up: the first solve in this process {time.perf_counter() - clock:.3f} s (numba "
+        "kernels loaded; every time below is after it)"
     )
 
 
 if __name__ == "__main__":
+    warm_up()
     if "--quick" not in sys.argv:
         large(0.2)
         large(0.5)
     compare(2e-3, range(5 if "--quick" not in sys.argv else 1))
-    if "--fine" in sys.argv:  # lsq_linear at 1 mm: 16x the work of 2 mm, tens of minutes
+    if "--fine" in sys.argv:  # lsq_linear at 1 mm: ~4x the unknowns of 2 mm
         compare(1e-3, range(1))

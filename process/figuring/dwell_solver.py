@@ -30,13 +30,18 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.fft
 from numpy.typing import NDArray
 
+from process.figuring._dwell_iterations import (
+    DwellProblem,
+    solve_conjugate_gradients,
+    solve_projected_fista,
+    trim_uniform_dwell,
+)
 from process.figuring.exceptions import DwellError
 from process.figuring.surface_map import PlacedSurface
 from process.figuring.tif import ToolInfluence
@@ -52,11 +57,13 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 MAX_ITERATIONS = 600
-"""Iteration limit by default (the benchmark's synthetic maps stop on the tolerance at
-300-550 iterations)."""
+"""Iteration limit of each phase by default (conjugate gradients stop on the tolerance after
+45-130 steps on the benchmark's maps, 100 mm to 1 m)."""
 RELATIVE_TOLERANCE = 1e-4
-"""Stop when the objective falls by less than this fraction over `WINDOW` iterations."""
-WINDOW = 10
+"""Stop when the objective falls by less than this fraction over 10 iterations."""
+DWELL_TIME_TOLERANCE = 0.01
+"""The residual RMS may exceed the optimum's by this fraction where less uniform dwell,
+clipped at tau_min, saves dwell time (module docstring)."""
 CUTOFF_FRACTION = 0.05
 """Default smoothing corner: where the TIF passes 5 % (a 30 mm period for the default head)."""
 
@@ -146,9 +153,12 @@ class DwellSolution:
         process_time_s: sum tau h^2 over the region: the dwell's total [s].
         min_dwell_s_per_m2, max_dwell_s_per_m2: The bounds used [s/m^2].
         force_N: The contact force assumed [N].
-        iterations: Solver iterations.
+        iterations: Solver iterations (conjugate gradients plus projected ones).
         solve_time_s: The solver's wall time [s].
         converged: The solver stopped on its tolerance, not on the iteration limit.
+        optimum_residual_rms_m: The residual RMS of the unbounded optimum with the least
+            uniform dwell, before the dwell-time trim (module docstring) [m].
+        projected_iterations: Projected FISTA iterations (0 unless both bounds bind).
     """
 
     u_m: FloatArray
@@ -169,6 +179,8 @@ class DwellSolution:
     iterations: int
     solve_time_s: float
     converged: bool
+    optimum_residual_rms_m: float = math.nan
+    projected_iterations: int = 0
 
 
 def compute_cutoff_rad_m(tif: ToolInfluence, fraction: float) -> float:
@@ -182,11 +194,9 @@ def compute_cutoff_rad_m(tif: ToolInfluence, fraction: float) -> float:
     spectrum /= spectrum[0, 0]
     fx = scipy.fft.fftfreq(n, tif.step_m)
     fy = scipy.fft.rfftfreq(n, tif.step_m)
-    radius = np.hypot(*np.meshgrid(fx, fy, indexing="ij")).ravel()
-    order = np.argsort(radius)[::-1]
-    envelope = np.maximum.accumulate(spectrum.ravel()[order])
-    passing = radius[order][envelope >= fraction]  # descending: [0] is the highest
-    return 2 * math.pi * float(passing[0])
+    radius = np.hypot(*np.meshgrid(fx, fy, indexing="ij"))
+    # The envelope passes the fraction up to the farthest frequency that passes it itself.
+    return 2 * math.pi * float(radius[spectrum >= fraction].max())
 
 
 def compute_problem_scales(
@@ -217,6 +227,7 @@ def solve_dwell(
     max_dwell_s_per_m2: float | None = None,
     cutoff_fraction: float = CUTOFF_FRACTION,
     max_iterations: int = MAX_ITERATIONS,
+    dwell_time_tolerance: float = DWELL_TIME_TOLERANCE,
 ) -> DwellSolution:
     """Solve the bounded dwell problem (module docstring) on the surface's grid.
 
@@ -228,12 +239,12 @@ def solve_dwell(
         max_dwell_s_per_m2: The upper bound on tau (None: none) [s/m^2].
         cutoff_fraction: The smoothing's corner: the dwell's gradient is penalised as much as
             the residual at the frequency where the TIF passes this fraction (0: none).
-        max_iterations: Iteration limit.
+        max_iterations: Iteration limit of each phase.
+        dwell_time_tolerance: How much the residual RMS may exceed the optimum's (a
+            fraction) to save uniform dwell (module docstring; 0: the optimum itself).
     """
     clock = time.perf_counter()
     h = surface.step_m
-    if abs(tif.step_m - h) > 1e-9 * h:
-        raise DwellError(f"TIF spacing {tif.step_m} m differs from the map's grid {h} m")
     if not (math.isfinite(force_N) and force_N > 0):
         raise DwellError(f"force {force_N!r} N: must be > 0 [N]")
     tau_min = float(min_dwell_s_per_m2)
@@ -247,69 +258,39 @@ def solve_dwell(
         )
     if not 0.0 <= cutoff_fraction < 1.0:
         raise DwellError(f"cutoff fraction {cutoff_fraction!r}: must be in [0, 1)")
-    u, v = np.meshgrid(surface.u_m, surface.v_m, indexing="ij")
-    reach = float(np.max(np.hypot(u, v)[surface.aperture])) + tif.radius_m
-    region = np.hypot(u, v) <= reach + 1e-9
-    if np.any(region[[0, -1], :]) or np.any(region[:, [0, -1]]):
-        raise DwellError(
-            f"the grid (±{surface.u_m[-1]:.4f} m) must extend past the clear aperture by the "
-            f"TIF radius ({tif.radius_m:.4f} m) and one node"
-        )
+    if not 0.0 <= dwell_time_tolerance < 1.0:
+        raise DwellError(f"dwell time tolerance {dwell_time_tolerance!r}: must be in [0, 1)")
+    setup = build_dwell_problem(surface, tif, force_N=force_N, cutoff_fraction=cutoff_fraction)
+    problem, region = setup.problem, setup.region
+    tau_scale, z_scale = setup.tau_scale, setup.z_scale
+    region_t, aperture_t = problem.region, problem.aperture
     aperture = surface.aperture
     z = surface.error_m[aperture]
-    n_a = z.size
-    gain = force_N * h * h
-    operator = FftConvolution(tif.rate_m_per_s_per_N, surface.u_m.size)
-    peak = float(tif.rate_m_per_s_per_N.max())
-    iterate = FftConvolution(
-        tif.rate_m_per_s_per_N / peak, surface.u_m.size, np.float32, circular=True
-    )
-    z_scale, tau_scale, mu = compute_problem_scales(z, tif, force_N, cutoff_fraction)
-    # The iterations run in float32 on x = tau / tau_s and e = residual / z_s (halves the
-    # memory traffic; the objective needs ~1e-4 relative); the result is recomputed in float64.
-    f32 = np.float32
-    pairs = [
-        (region[1:, :] & region[:-1, :]).astype(f32),
-        (region[:, 1:] & region[:, :-1]).astype(f32),
-    ]
-    mask = region.astype(f32)
-    z_unit = (z / z_scale).astype(f32)
-    forward_gain = f32(gain * tau_scale * peak / z_scale)
-    adjoint_gain = f32(gain * tau_scale * peak / z_scale / n_a)
-    residual_grid = np.zeros(u.shape, dtype=f32)
-
-    def gradient(x: np.ndarray) -> tuple[float, np.ndarray]:
-        e = forward_gain * iterate.forward(x)[aperture] - z_unit
-        e -= e.mean()
-        residual_grid[aperture] = e
-        g = adjoint_gain * iterate.adjoint(residual_grid)
-        value = 0.5 / n_a * float(e @ e)
-        if mu > 0:
-            m = f32(mu)
-            d0 = np.diff(x, axis=0) * pairs[0]
-            d1 = np.diff(x, axis=1) * pairs[1]
-            value += 0.5 * mu * (float(np.vdot(d0, d0)) + float(np.vdot(d1, d1)))
-            g[1:, :] += m * d0
-            g[:-1, :] -= m * d0
-            g[:, 1:] += m * d1
-            g[:, :-1] -= m * d1
-        g *= mask
-        return value, g
-
+    n_u, n_v = region.shape
     lower, upper = tau_min / tau_scale, tau_max / tau_scale
-    # The start: tau_min plus the dwell that would remove z - min z with a point-like TIF.
-    # The free piston has no gradient, so the iterations keep the start's uniform dwell: this
-    # one is the least the bounds allow. (A RIFTA-like inverse filter as the start halved the
-    # iterations but, clipped to tau_min where it rings, added 10-30 % of dwell time.)
-    x = np.full(u.shape, lower)
-    x[aperture] += (z - z.min()) / z_scale
-    x = np.where(region, np.clip(x, lower, upper), 0.0).astype(f32)
-    step = 1.0 / (1.0 / n_a + 8.0 * mu)  # 1 / L: K^(0) is the largest transfer, 8 the Laplacian's
-    x, iterations, converged = _fista(gradient, x, step, lower, upper, mask, max_iterations)
+    # The start: tau_min plus the dwell that would remove z - min z with a point-like TIF
+    # (right at low frequencies, where conjugate gradients converge slowest).
+    x = np.where(region_t, np.float32(lower), np.float32(0.0))
+    x[aperture_t] += (z - z.min()) / z_scale
+    x, _, iterations, converged = solve_conjugate_gradients(
+        problem, x, max_iterations, RELATIVE_TOLERANCE
+    )
+    optimum_rms = problem.residual_rms(
+        np.where(region_t, x - x[region_t].min() + np.float32(lower), np.float32(0.0))
+    )
+    x = trim_uniform_dwell(problem, x, lower, dwell_time_tolerance)
+    projected_iterations = 0
+    if float(x[region_t].max()) > upper:  # the spread exceeds the bounds: both bind
+        x, projected_iterations, projected_converged = solve_projected_fista(
+            problem, x, lower, upper, max_iterations, RELATIVE_TOLERANCE
+        )
+        converged = converged and projected_converged
+    x = x[:n_u, :n_v]
     # Bounds exact again after float32 rounding.
     dwell = np.where(region, np.clip(x.astype(np.float64) * tau_scale, tau_min, tau_max), 0.0)
-    removal = gain * operator.forward(dwell)
-    residual = np.full(u.shape, np.nan)
+    operator = FftConvolution(tif.rate_m_per_s_per_N, n_u)
+    removal = force_N * h * h * operator.forward(dwell)
+    residual = np.full(region.shape, np.nan)
     values = z - removal[aperture]
     values -= values.mean()
     residual[aperture] = values
@@ -329,48 +310,77 @@ def solve_dwell(
         min_dwell_s_per_m2=tau_min,
         max_dwell_s_per_m2=None if math.isinf(tau_max) else tau_max,
         force_N=float(force_N),
-        iterations=iterations,
+        iterations=iterations + projected_iterations,
         solve_time_s=time.perf_counter() - clock,
         converged=converged,
+        optimum_residual_rms_m=optimum_rms * z_scale,
+        projected_iterations=projected_iterations,
     )
 
 
-def _fista(
-    gradient: Callable[[np.ndarray], tuple[float, np.ndarray]],
-    x: np.ndarray,
-    step: float,
-    lower: float,
-    upper: float,
-    mask: np.ndarray,
-    max_iterations: int,
-) -> tuple[np.ndarray, int, bool]:
-    """Projected accelerated gradient (FISTA, Beck & Teboulle 2009) with adaptive restart.
+@dataclass(frozen=True, kw_only=True, eq=False)
+class DwellSetup:
+    """The scaled problem `solve_dwell` iterates on (also the benchmark's explicit matrix).
 
-    Restart (O'Donoghue & Candes 2015): the momentum is dropped when the objective rises.
-    Stops when the objective's decrease over `WINDOW` iterations is below `RELATIVE_TOLERANCE`.
-    `mask` (1 on the dwell region, 0 off it) keeps x = 0 off the region.
+    Attributes:
+        problem: The objective on the padded float32 torus.
+        region: The dwell region on the map's grid.
+        z_scale: The error's unit z_s [m].
+        tau_scale: The dwell's unit tau_s [s/m^2].
     """
-    dtype = x.dtype.type
-    step_, lower_, upper_ = dtype(step), dtype(lower), dtype(min(upper, np.finfo(x.dtype).max))
 
-    def project(y: np.ndarray, g: np.ndarray) -> np.ndarray:
-        out = y - step_ * g
-        np.clip(out, lower_, upper_, out=out)
-        out *= mask
-        return out
+    problem: DwellProblem
+    region: NDArray[np.bool_]
+    z_scale: float
+    tau_scale: float
 
-    y, t, previous = x.copy(), 1.0, math.inf
-    history: list[float] = []
-    for iteration in range(1, max_iterations + 1):
-        value, g = gradient(y)
-        if value > previous:  # restart the momentum
-            t, y = 1.0, x.copy()
-            value, g = gradient(y)
-        x_next = project(y, g)
-        t_next = 0.5 * (1.0 + math.sqrt(1.0 + 4.0 * t * t))
-        y = x_next + dtype((t - 1.0) / t_next) * (x_next - x)
-        x, t, previous = x_next, t_next, value
-        history.append(value)
-        if len(history) > WINDOW and history[-WINDOW - 1] - value <= RELATIVE_TOLERANCE * value:
-            return x, iteration, True
-    return x, max_iterations, False
+
+def build_dwell_problem(
+    surface: PlacedSurface,
+    tif: ToolInfluence,
+    *,
+    force_N: float,
+    cutoff_fraction: float = CUTOFF_FRACTION,
+) -> DwellSetup:
+    """The dwell region and the scaled objective (module docstring) on an FFT-sized torus."""
+    h = surface.step_m
+    if abs(tif.step_m - h) > 1e-9 * h:
+        raise DwellError(f"TIF spacing {tif.step_m} m differs from the map's grid {h} m")
+    u, v = np.meshgrid(surface.u_m, surface.v_m, indexing="ij")
+    reach = float(np.max(np.hypot(u, v)[surface.aperture])) + tif.radius_m
+    region = np.hypot(u, v) <= reach + 1e-9
+    if np.any(region[[0, -1], :]) or np.any(region[:, [0, -1]]):
+        raise DwellError(
+            f"the grid (±{surface.u_m[-1]:.4f} m) must extend past the clear aperture by the "
+            f"TIF radius ({tif.radius_m:.4f} m) and one node"
+        )
+    aperture = surface.aperture
+    z = surface.error_m[aperture]
+    gain = force_N * h * h
+    peak = float(tif.rate_m_per_s_per_N.max())
+    z_scale, tau_scale, mu = compute_problem_scales(z, tif, force_N, cutoff_fraction)
+    # The iterations run in float32 on x = tau / tau_s and e = residual / z_s (halves the
+    # memory traffic; the objective needs ~1e-4 relative), on a torus of an FFT-friendly
+    # size with the grid in its corner (valid: the grid extends past the region, so the
+    # kernel never reaches across); the result is recomputed in float64.
+    shape = (
+        scipy.fft.next_fast_len(u.shape[0], real=True),
+        scipy.fft.next_fast_len(u.shape[1], real=True),
+    )
+    if min(shape) < tif.rate_m_per_s_per_N.shape[0]:
+        raise DwellError(f"TIF kernel of shape {tif.rate_m_per_s_per_N.shape}: exceeds the grid")
+    region_t, aperture_t = np.zeros(shape, bool), np.zeros(shape, bool)
+    region_t[: u.shape[0], : u.shape[1]] = region
+    aperture_t[: u.shape[0], : u.shape[1]] = aperture
+    z_unit = np.zeros(shape, np.float32)
+    z_unit[aperture_t] = z / z_scale
+    problem = DwellProblem(
+        tif.rate_m_per_s_per_N / peak,
+        shape,
+        region_t,
+        aperture_t,
+        z_unit,
+        gain * tau_scale * peak / z_scale,
+        mu,
+    )
+    return DwellSetup(problem=problem, region=region, z_scale=z_scale, tau_scale=tau_scale)
