@@ -19,7 +19,8 @@ A): the minimisers form a line along the uniform dwell.
   optimum's minimum minus `lower` gives the least dwell at the optimum itself; the dwell at
   the rim of D barely reaches A, and clipping it there saves 5-20 % of dwell time.)
 - `solve_projected_fista`: the bounded problem when both bounds bind (the optimum's spread
-  exceeds tau_max - tau_min), warm-started from the clipped optimum.
+  exceeds tau_max - tau_min), warm-started from the clipped optimum; and without smoothing,
+  from the least dwell (`dwell_solver`'s docstring says why).
 Elementwise work is in numba kernels (one pass each, sums in float64).
 """
 

@@ -1,4 +1,4 @@
-"""The dwell map: bounded least squares, matrix-free, by projected FISTA on FFT convolutions.
+"""The dwell map: bounded least squares, matrix-free, on float32 FFT convolutions.
 
 Find tau on the dwell region D (the clear aperture A widened by the TIF's radius) that
 minimises the residual inside A, up to a free piston c (the extra uniform removal):
@@ -9,21 +9,32 @@ minimises the residual inside A, up to a free piston c (the extra uniform remova
 z: the error [m]; K: the TIF per newton [m/(s N)]; F: the contact force [N]; h: the grid
 spacing [m]; tau_min = 1 / (pitch feed_max) (the tool cannot pass faster than the highest
 feed), tau_max = 1 / (pitch feed_min). c is eliminated exactly (the residual's mean over A
-is removed); the iterations start from the least uniform dwell the bounds allow and keep it
-(the piston has no gradient), and the uniform removal on top of z is reported
-(`extra_removal_m`). The smoothing term (Tikhonov on the gradient) has its corner where the
-TIF passes `cutoff_fraction` of its DC response: there a TIF model uncertain by a few per
-cent (our assumption) is as large as what it removes, and chasing that band costs hours of
-dwell that rings around what the pad cannot reach (the 4D map: 14 h instead of 10 h).
+is removed), and the uniform removal on top of z is reported (`extra_removal_m`). The
+smoothing term (Tikhonov on the gradient) has its corner where the TIF passes
+`cutoff_fraction` of its DC response: there a TIF model uncertain by a few per cent (our
+assumption) is as large as what it removes, and chasing that band costs hours of dwell that
+rings around what the pad cannot reach (the 4D map: 14 h instead of 10 h).
+
+The method (`_dwell_iterations`): a uniform dwell on D removes the same everywhere in A, so
+it changes neither term: the optimum without bounds, by conjugate gradients, shifted down to
+tau_min at its lowest node, is the optimum with the lower bound and the least dwell there.
+Then the dwell-time trim: the largest further uniform reduction, clipped at tau_min, that
+keeps the residual RMS within `dwell_time_tolerance` (1 %) of the optimum's (the dwell at D's
+rim barely reaches A; on the benchmark's maps this saves 9-28 % of the dwell time). Only
+where the optimum's spread exceeds tau_max - tau_min (both bounds bind), or without
+smoothing (the optimum then rings in the TIF's null space), projected FISTA iterates on the
+bounded problem. Each step is one convolution and one correlation by float32 FFT on a torus
+of an FFT-friendly size, O(N log N); the final removal and residual are recomputed in
+float64. Conjugate gradients need 45-145 steps (100 mm to 1 m maps, the 4D map) where
+projected FISTA from the least dwell needed 300-600, and reach lsq_linear's objective to
+1e-6 (tested).
 
 Why this and not RIFTA's thresholded inverse filter: the bounds are exact constraints here
 (RIFTA reaches tau >= 0 only by adding piston and iterating), the objective is exactly the
 residual inside A with the dwell outside A free (RIFTA needs its own edge extension), and any
-TIF works, measured ones included. Why FISTA and not scipy's L-BFGS-B on the same objective:
-L-BFGS-B's own step (its Cauchy point over 1.4e5 bounds) took 56 ms per iteration on the
-360 mm map at 1 mm, 4-5x the FFTs of an iteration (measured, unsmoothed objective). Each
-FISTA iteration is one convolution and one correlation by float32 FFT, O(N log N); the final
-removal and residual are recomputed in float64.
+TIF works, measured ones included. Why not scipy's L-BFGS-B on the same objective: its own
+step (its Cauchy point over 1.4e5 bounds) took 56 ms per iteration on the 360 mm map at
+1 mm, 4-5x the FFTs of an iteration (measured, unsmoothed objective).
 """
 
 from __future__ import annotations
@@ -157,8 +168,10 @@ class DwellSolution:
         solve_time_s: The solver's wall time [s].
         converged: The solver stopped on its tolerance, not on the iteration limit.
         optimum_residual_rms_m: The residual RMS of the unbounded optimum with the least
-            uniform dwell, before the dwell-time trim (module docstring) [m].
-        projected_iterations: Projected FISTA iterations (0 unless both bounds bind).
+            uniform dwell, before the dwell-time trim (module docstring); NaN without
+            smoothing [m].
+        projected_iterations: Projected FISTA iterations (0 unless both bounds bind, or
+            without smoothing).
     """
 
     u_m: FloatArray
@@ -262,7 +275,7 @@ def solve_dwell(
         raise DwellError(f"dwell time tolerance {dwell_time_tolerance!r}: must be in [0, 1)")
     setup = build_dwell_problem(surface, tif, force_N=force_N, cutoff_fraction=cutoff_fraction)
     problem, region = setup.problem, setup.region
-    tau_scale, z_scale = setup.tau_scale, setup.z_scale
+    tau_scale, z_scale, mu = setup.tau_scale, setup.z_scale, setup.problem.mu
     region_t, aperture_t = problem.region, problem.aperture
     aperture = surface.aperture
     z = surface.error_m[aperture]
@@ -272,19 +285,28 @@ def solve_dwell(
     # (right at low frequencies, where conjugate gradients converge slowest).
     x = np.where(region_t, np.float32(lower), np.float32(0.0))
     x[aperture_t] += (z - z.min()) / z_scale
-    x, _, iterations, converged = solve_conjugate_gradients(
-        problem, x, max_iterations, RELATIVE_TOLERANCE
-    )
-    optimum_rms = problem.residual_rms(
-        np.where(region_t, x - x[region_t].min() + np.float32(lower), np.float32(0.0))
-    )
-    x = trim_uniform_dwell(problem, x, lower, dwell_time_tolerance)
-    projected_iterations = 0
-    if float(x[region_t].max()) > upper:  # the spread exceeds the bounds: both bind
-        x, projected_iterations, projected_converged = solve_projected_fista(
+    if mu == 0:
+        # Without smoothing the TIF's null space makes the unbounded optimum ring (on the 4D
+        # map its least uniform dwell is 58 h instead of 14 h): the bounded iterations from
+        # the least dwell, which never add uniform dwell, are the regularisation.
+        x, iterations, converged = solve_projected_fista(
             problem, x, lower, upper, max_iterations, RELATIVE_TOLERANCE
         )
-        converged = converged and projected_converged
+        projected_iterations, optimum_rms = iterations, math.nan
+    else:
+        x, _, iterations, converged = solve_conjugate_gradients(
+            problem, x, max_iterations, RELATIVE_TOLERANCE
+        )
+        optimum = np.where(region_t, x - x[region_t].min() + np.float32(lower), np.float32(0))
+        optimum_rms = problem.residual_rms(optimum) * z_scale
+        x = trim_uniform_dwell(problem, x, lower, dwell_time_tolerance)
+        projected_iterations = 0
+        if float(x[region_t].max()) > upper:  # the spread exceeds the bounds: both bind
+            x, projected_iterations, projected_converged = solve_projected_fista(
+                problem, x, lower, upper, max_iterations, RELATIVE_TOLERANCE
+            )
+            iterations += projected_iterations
+            converged = converged and projected_converged
     x = x[:n_u, :n_v]
     # Bounds exact again after float32 rounding.
     dwell = np.where(region, np.clip(x.astype(np.float64) * tau_scale, tau_min, tau_max), 0.0)
@@ -310,10 +332,10 @@ def solve_dwell(
         min_dwell_s_per_m2=tau_min,
         max_dwell_s_per_m2=None if math.isinf(tau_max) else tau_max,
         force_N=float(force_N),
-        iterations=iterations + projected_iterations,
+        iterations=iterations,
         solve_time_s=time.perf_counter() - clock,
         converged=converged,
-        optimum_residual_rms_m=optimum_rms * z_scale,
+        optimum_residual_rms_m=optimum_rms,
         projected_iterations=projected_iterations,
     )
 

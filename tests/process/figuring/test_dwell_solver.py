@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.optimize import lsq_linear
 from scipy.signal import fftconvolve
 
 from process.figuring.dwell_solver import (
     FftConvolution,
+    build_dwell_problem,
     compute_cutoff_rad_m,
     compute_dwell_bounds,
     solve_dwell,
@@ -147,6 +149,132 @@ def test_the_cutoff_is_where_the_tif_stops_passing() -> None:
     assert np.any(spectrum[(radius > k * 0.98) & (radius <= k * 1.02)] >= 0.045)
 
 
+H_COARSE = 4e-3
+TIF_COARSE = compute_preston_tif(PlanetaryHead.from_rpm(0.02, 60.0, 300.0, 0.01), 1e-13, H_COARSE)
+OBJECTIVE_RTOL = 1e-4
+"""The solver's objective against lsq_linear's optimum (measured: <= 1e-6 relative)."""
+BOUND_BINDING_RTOL = 2e-3
+"""The same where both bounds bind (projected FISTA; measured: <= 6.5e-4 relative)."""
+
+
+def _coarse_surface(seed: int) -> PlacedSurface:
+    """A 40 mm aperture at 4 mm (950 dwell nodes: lsq_linear takes ~1 s)."""
+    rng = np.random.default_rng(seed)
+    a = rng.normal(size=3) * 2e-8
+    axis = grid_axis(RADIUS + TIF_COARSE.radius_m + 2 * H_COARSE, H_COARSE)
+    u, v = np.meshgrid(axis, axis, indexing="ij")
+    aperture = np.hypot(u, v) <= RADIUS
+    z = (a[0] * (u * u - v * v) + a[1] * u * v) / RADIUS**2 + a[2] * np.cos(u / 0.012)
+    raw = RawSurface(
+        heights_m=np.zeros((2, 2)),
+        pixel_size_m=H_COARSE,
+        file_units="m",
+        file_format="t",
+        source="t",
+    )
+    return PlacedSurface(
+        u_m=axis,
+        v_m=axis.copy(),
+        error_m=np.where(aperture, z, np.nan),
+        aperture=aperture,
+        removed_terms={},
+        filled_nodes=0,
+        raw=raw,
+        pixel_size_m=H_COARSE,
+    )
+
+
+def _objective(surface: PlacedSurface, dwell: np.ndarray) -> float:
+    setup = build_dwell_problem(surface, TIF_COARSE, force_N=FORCE)
+    x = np.zeros(setup.problem.shape, np.float32)
+    x[: dwell.shape[0], : dwell.shape[1]] = dwell / setup.tau_scale
+    return setup.problem.value_gradient(x)[0]
+
+
+def test_the_explicit_system_is_the_objective() -> None:
+    surface = _coarse_surface(0)
+    setup = build_dwell_problem(surface, TIF_COARSE, force_N=FORCE)
+    problem = setup.problem
+    matrix, target = problem.build_explicit_system()
+    rng = np.random.default_rng(1)
+    x = np.where(problem.region, rng.uniform(0.5, 2.0, problem.shape), 0.0).astype(np.float32)
+    columns = x[problem.region].astype(float)
+    data = matrix[: problem.n_a, :-1] @ columns - target[: problem.n_a]
+    piston = -np.mean(data) * np.sqrt(problem.n_a)  # the optimal piston, in units of z_s
+    explicit = 0.5 * float(np.sum((matrix @ np.append(columns, piston) - target) ** 2))
+    assert problem.value_gradient(x)[0] == pytest.approx(explicit, rel=1e-5)
+    # The gradient agrees with the matrix's (free columns only).
+    gradient = matrix[:, :-1].T @ (matrix @ np.append(columns, piston) - target)
+    np.testing.assert_allclose(
+        problem.value_gradient(x)[1][problem.region],
+        gradient,
+        rtol=1e-3,
+        atol=1e-6 * abs(gradient).max(),
+    )
+
+
+@pytest.mark.parametrize(("seed", "max_dwell"), [(0, None), (1, None), (1, 4e4)])
+def test_the_solver_reaches_lsq_linears_optimum(seed: int, max_dwell: float | None) -> None:
+    """Same objective, same bounds: scipy's bounded least squares on the explicit matrix."""
+    surface = _coarse_surface(seed)
+    tau_min = 4000.0
+    solution = solve_dwell(
+        surface,
+        TIF_COARSE,
+        force_N=FORCE,
+        min_dwell_s_per_m2=tau_min,
+        max_dwell_s_per_m2=max_dwell,
+        dwell_time_tolerance=0.0,
+    )
+    setup = build_dwell_problem(surface, TIF_COARSE, force_N=FORCE)
+    matrix, target = setup.problem.build_explicit_system()
+    n_x = matrix.shape[1] - 1
+    upper = np.inf if max_dwell is None else max_dwell / setup.tau_scale
+    result = lsq_linear(
+        matrix,
+        target,
+        bounds=(
+            np.append(np.full(n_x, tau_min / setup.tau_scale), -np.inf),
+            np.append(np.full(n_x, upper), np.inf),
+        ),
+        lsq_solver="lsmr",
+        lsmr_tol="auto",
+        max_iter=500,
+    )
+    assert result.status > 0
+    optimum = 0.5 * float(np.sum((matrix @ result.x - target) ** 2))
+    ours = _objective(surface, solution.dwell_s_per_m2)
+    assert solution.converged
+    if max_dwell is None:
+        assert solution.projected_iterations == 0
+        assert ours <= optimum * (1 + OBJECTIVE_RTOL)
+        # The least uniform dwell at the optimum: the lowest node sits on tau_min.
+        assert solution.dwell_s_per_m2[solution.region].min() == pytest.approx(tau_min)
+    else:  # the optimum's spread exceeds the bounds: both bind
+        assert solution.projected_iterations > 0
+        assert np.isclose(solution.dwell_s_per_m2.max(), max_dwell)
+        assert ours <= optimum * (1 + BOUND_BINDING_RTOL)
+
+
+def test_the_dwell_time_trim_keeps_the_residual_within_its_tolerance() -> None:
+    surface = _coarse_surface(2)
+    exact, trimmed = (
+        solve_dwell(
+            surface,
+            TIF_COARSE,
+            force_N=FORCE,
+            min_dwell_s_per_m2=4000.0,
+            dwell_time_tolerance=tolerance,
+        )
+        for tolerance in (0.0, 0.05)
+    )
+    assert exact.residual_rms_m == pytest.approx(exact.optimum_residual_rms_m, rel=1e-4)
+    assert trimmed.optimum_residual_rms_m == pytest.approx(exact.residual_rms_m, rel=1e-4)
+    assert trimmed.residual_rms_m <= 1.05 * exact.residual_rms_m * (1 + 1e-4)
+    assert trimmed.process_time_s < exact.process_time_s  # it saves dwell (the test can fail)
+    assert np.all(trimmed.dwell_s_per_m2[trimmed.region] >= 4000.0)
+
+
 def test_bad_dwell_problems() -> None:
     surface = _surface(lambda u, v: 1e-8 * u)
     with pytest.raises(DwellError, match=r"planner\.feed_min_m_s = 0\.1 m/s exceeds"):
@@ -164,3 +292,5 @@ def test_bad_dwell_problems() -> None:
         solve_dwell(_surface(lambda u, v: u, margin=-0.01), TIF, force_N=10, min_dwell_s_per_m2=1)
     with pytest.raises(DwellError, match=r"maximum dwell 10\.0 s/m\^2 must exceed the minimum"):
         solve_dwell(surface, TIF, force_N=FORCE, min_dwell_s_per_m2=100.0, max_dwell_s_per_m2=10.0)
+    with pytest.raises(DwellError, match=r"dwell time tolerance 1\.5: must be in \[0, 1\)"):
+        solve_dwell(surface, TIF, force_N=FORCE, min_dwell_s_per_m2=1.0, dwell_time_tolerance=1.5)
