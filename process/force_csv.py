@@ -1,4 +1,8 @@
-"""force.csv: the force loop trace, one row per controller sample (design.md)."""
+"""force.csv: the force loop trace, one row per controller sample (design.md).
+
+Beyond `[output] csv_max_rows` rows it is force.parquet, the same columns
+(`process.tables.write_table`).
+"""
 
 from __future__ import annotations
 
@@ -8,7 +12,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from force_control import ForceTrace
-from process.tables import read_csv_columns, write_csv_columns
+from process.tables import read_table, write_table
 
 __all__ = ["FORCE_COLUMNS", "read_force_csv", "write_force_csv"]
 
@@ -28,9 +32,17 @@ _FORMATS = ("%.4f", "%.6f", "%.4f", "%.5f", "%.8f", "%.5f", "%.2f", "%.2f", "%.8
 
 
 def write_force_csv(
-    path: str | Path, trace: ForceTrace, arc_length_m: ArrayLike | None = None
-) -> None:
-    """Write the trace; `s_m` is the path's arc length, empty without a path."""
+    path: str | Path,
+    trace: ForceTrace,
+    arc_length_m: ArrayLike | None = None,
+    *,
+    csv_max_rows: int | None = None,
+) -> Path:
+    """Write the trace; `s_m` is the path's arc length, empty without a path.
+
+    Longer than `csv_max_rows` (default: never, `polishplan force` writes force.csv):
+    `path` with the suffix .parquet. Returns the path written.
+    """
     n = trace.t_s.size
     s = np.full(n, np.nan) if arc_length_m is None else np.asarray(arc_length_m, dtype=float)
     columns = [
@@ -45,9 +57,10 @@ def write_force_csv(
         trace.y_e_true_m,
         trace.y_e_hat_m,
     ]
-    write_csv_columns(path, FORCE_COLUMNS, columns, _FORMATS)
+    limit = n if csv_max_rows is None else csv_max_rows
+    return write_table(path, FORCE_COLUMNS, columns, _FORMATS, csv_max_rows=limit)
 
 
 def read_force_csv(path: str | Path) -> dict[str, np.ndarray]:
-    """Read force.csv back into columns (empty cells are NaN)."""
-    return read_csv_columns(path)
+    """Read force.csv (or force.parquet) back into columns (empty cells are NaN)."""
+    return read_table(path)

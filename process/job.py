@@ -41,6 +41,7 @@ from process.job_tables import (
     JobPlantTable,
     JobTable,
     MeshFileTable,
+    OutputTable,
     PrestonParams,
     PreviewTable,
     RobotTable,
@@ -104,6 +105,7 @@ class Job:
     export: ExportSettings = field(default_factory=ExportSettings)
     preston: PrestonParams = field(default_factory=PrestonParams)
     preview_form_exaggeration: float = 0.0
+    output: OutputTable = field(default_factory=OutputTable)
 
 
 def _variants(kinds: dict[str, type], doc: str, base: type) -> tuple[Any, FieldInfo]:
@@ -147,6 +149,7 @@ JOB_MODEL = compose(
         "preston": table(PrestonParams, "The removal law."),
         "export": table(ExportSettings, "The motion program."),
         "preview": table(PreviewTable, "The preview."),
+        "output": table(OutputTable, "How the run's files are written."),
     },
 )
 """The schema of a job file."""
@@ -317,6 +320,7 @@ def parse_job(data: dict[str, Any], source: str, base: Path) -> Job:
         export=_build(ExportSettings, file.export, "export"),
         preston=_build(PrestonParams, file.preston, "preston"),
         preview_form_exaggeration=preview.form_error_exaggeration,
+        output=_build(OutputTable, file.output, "output"),
     )
 
 

@@ -50,7 +50,7 @@ from process.report import (
     write_report,
 )
 from process.staged_output import StagedOutput
-from process.tables import write_csv_columns
+from process.tables import table_name, write_csv_columns
 from process.trajectory_csv import write_trajectory_csv
 from process.visualization import PreviewScene, build_preview_scene, write_preview_html
 from robot_description import HybridRobot
@@ -297,13 +297,19 @@ def run_job(
         say(next(stages))
         clock = time.perf_counter()
         with StagedOutput(out_dir) as out:
-            write_trajectory_csv(out.path("trajectory.csv"), trajectory)
+            rows = job.output.csv_max_rows  # beyond: trajectory.parquet, force.parquet
+            n = trajectory.t_s.size
+            write_trajectory_csv(
+                out.path(table_name("trajectory", n, rows)), trajectory, csv_max_rows=rows
+            )
             out.write_text("program.pmc", export.text)
             clock_preview = time.perf_counter()
             write_preview_html(scene, out.path("preview.html"), title=f"polishplan: {job.name}")
             timings["preview"] += time.perf_counter() - clock_preview
             _write_removal_csv(out.path("removal.csv"), removal, job.workpiece.aperture_radius_m)
-            write_force_csv(out.path("force.csv"), trace, trajectory.s_m)
+            write_force_csv(
+                out.path(table_name("force", n, rows)), trace, trajectory.s_m, csv_max_rows=rows
+            )
             clock_plots = time.perf_counter()
             plots.wait()
             timings["waiting_for_plots"] = time.perf_counter() - clock_plots

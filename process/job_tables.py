@@ -13,6 +13,7 @@ from force_control import ForceSensorParams
 from force_control.scenario import PLANT_MODELS, PlantTable, plant_model
 from planner import Placement
 from process.exceptions import JobError
+from process.tables import CSV_MAX_ROWS
 from robot_description.schema import check_fields, param
 
 __all__ = [
@@ -21,6 +22,7 @@ __all__ = [
     "JobPlantTable",
     "JobTable",
     "MeshFileTable",
+    "OutputTable",
     "PrestonParams",
     "PreviewTable",
     "RobotTable",
@@ -120,6 +122,19 @@ class ForceTable:
     s_m: tuple[float, ...] = param((), "m", ge=0.0)
     nominal_piston_m: float | None = param(None, "m", gt=0.0, le=1.0)
     sensor: ForceSensorParams = field(default_factory=ForceSensorParams)
+
+
+@dataclass(frozen=True, kw_only=True)
+class OutputTable:
+    """`[output]`: how the run's files are written.
+
+    Attributes:
+        csv_max_rows: The trajectory and force tables are CSV up to this many rows, else
+            trajectory.parquet and force.parquet (same columns; a job of hours at 1 kHz has
+            10^7 rows).
+    """
+
+    csv_max_rows: int = param(CSV_MAX_ROWS, "rows", ge=1, le=10**9)
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -5,7 +5,8 @@ scale, the coordinate system, the force variable and its limit; the body must ag
 with its sha256 (of every line but its own). The statements are run as the controller would
 (`process._program_interpreter`), every PVT segment re-interpolated at 1 ms
 (`process._program_samples`) and checked against the robot's limits through the forward
-kinematics. With the run beside the program (`trajectory.csv`, `force.csv`), the tool tip must
+kinematics. With the run beside the program (`trajectory.csv`, `force.csv`, or the Parquet
+tables of a long job: `trajectory.parquet`, `force.parquet`), the tool tip must
 stay within the tolerance of the planned path and the force setpoint must equal the planned one
 over every segment. Every problem names the line; anything that cannot be parsed is a
 `syntax_error` (exit 2), a valid program that breaks a rule an error (exit 1).
@@ -27,6 +28,7 @@ from process._program_interpreter import Interpretation, interpret
 from process._program_samples import check_samples
 from process.dialects import DIALECTS, ProgramSyntaxError, check_characters
 from process.motion_program import ACTUATOR_NAMES, rotary_buffer_size
+from process.tables import TableError, read_table_columns
 from robot_description import HybridRobot
 
 __all__ = ["ProgramCheck", "ProgramSyntaxError", "check_program"]
@@ -121,7 +123,8 @@ def check_program(
     Args:
         path: The program file.
         robot: The robot it is checked against (default: the built-in one).
-        trajectory_csv: The run's trajectory.csv (default: the one beside the program, if any).
+        trajectory_csv: The run's trajectory.csv or trajectory.parquet (default: the one
+            beside the program, if any); force.csv or force.parquet is looked for beside it.
         dialect: "turbo" or "power"; default: the header's.
         tolerance_m: Overrides the header's tolerance [m].
 
@@ -201,20 +204,24 @@ def _check(text, path, robot, trajectory_csv, dialect_name, tolerance_m, result)
             f"against {_json_string(robot.geometry.name)} (--robot)"
         )
     planned_tip = planned_dt = None
-    csv = Path(trajectory_csv) if trajectory_csv else path.with_name("trajectory.csv")
-    if csv.is_file():
+    csv = Path(trajectory_csv) if trajectory_csv else _beside(path, "trajectory", result)
+    if csv is not None and csv.is_file():
         planned = _read_columns(csv, ("t_s", "x_m", "y_m", "z_m"))
         planned_tip = planned[:, 1:]
         # The mean step: t_s is printed to 0.1 ms, one step of a 1.5 kHz plan is 0.667 ms.
         planned_dt = float(planned[-1, 0] - planned[0, 0]) / (planned.shape[0] - 1)
         _check_duration(program, planned[:, 0], result)
     else:
-        result.warnings.append("no trajectory.csv beside the program: path deviation not checked")
-    force_csv = csv.with_name("force.csv")
-    if force_csv.is_file():
+        result.warnings.append(
+            "no trajectory.csv (or .parquet) beside the program: path deviation not checked"
+        )
+    force_csv = _beside(csv or path, "force", result)
+    if force_csv is not None:
         _check_force_plan(program, _read_columns(force_csv, ("t_s", "f_desired_N")), result)
     else:
-        result.warnings.append("no force.csv beside the program: setpoints not checked")
+        result.warnings.append(
+            "no force.csv (or .parquet) beside the program: setpoints not checked"
+        )
     found = check_samples(
         robot,
         program,
@@ -235,15 +242,32 @@ def _check(text, path, robot, trajectory_csv, dialect_name, tolerance_m, result)
         result.figures["max_tip_deviation_m"] = found.max_tip_deviation_m
 
 
+def _beside(path: Path, stem: str, result: ProgramCheck) -> Path | None:
+    """`stem.csv` or `stem.parquet` in `path`'s folder (a run writes one of the two)."""
+    found = [p for p in (path.with_name(stem + s) for s in (".csv", ".parquet")) if p.is_file()]
+    if len(found) == 2:
+        result.warnings.append(
+            f"both {stem}.csv and {stem}.parquet beside the program: {stem}.csv checked"
+        )
+    return found[0] if found else None
+
+
 def _read_columns(path: Path, names: tuple[str, ...]) -> np.ndarray:
-    """Columns of a run's table (N x len(names)).
+    """Columns of a run's table (N x len(names)), CSV or Parquet (by the suffix).
 
     `read_fixed_point_columns` takes half of np.loadtxt's time, and a small fraction of the
     general table reader's.
 
     Raises:
-        ProgramSyntaxError: The table lacks a column, holds fewer than two rows or a bad value.
+        ProgramSyntaxError: The table lacks a column, holds fewer than two rows or a bad value,
+            or is not a readable Parquet file.
     """
+    if path.suffix == ".parquet":
+        try:
+            table = read_table_columns(path, names)
+        except TableError as exc:
+            raise ProgramSyntaxError(str(exc)) from None
+        return _enough_rows(path, np.column_stack([table[n] for n in names]))
     with open(path, encoding="utf-8", errors="replace") as stream:
         header = stream.readline().strip().split(",")
     missing = [n for n in names if n not in header]
@@ -258,7 +282,11 @@ def _read_columns(path: Path, names: tuple[str, ...]) -> np.ndarray:
             )
         except ValueError as exc:
             raise ProgramSyntaxError(f"{path}: {exc}") from exc
-    if values.shape[0] < 2 or not np.all(np.isfinite(values)):
+    return _enough_rows(path, values)
+
+
+def _enough_rows(path: Path, values: np.ndarray) -> np.ndarray:
+    if values.ndim != 2 or values.shape[0] < 2 or not np.all(np.isfinite(values)):
         raise ProgramSyntaxError(f"{path}: fewer than two rows, or a value that is not finite")
     return values
 

@@ -1,4 +1,8 @@
-"""trajectory.csv: the delivered motion, one row per servo sample (design.md)."""
+"""trajectory.csv: the delivered motion, one row per servo sample (design.md).
+
+Beyond `[output] csv_max_rows` rows it is trajectory.parquet, the same columns
+(`process.tables.write_table`).
+"""
 
 from __future__ import annotations
 
@@ -7,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from planner import SEGMENTS, Trajectory
-from process.tables import read_csv_columns, write_csv_columns
+from process.tables import CSV_MAX_ROWS, LabelColumn, read_table, write_table
 
 __all__ = ["TRAJECTORY_COLUMNS", "read_trajectory_csv", "write_trajectory_csv"]
 
@@ -33,10 +37,15 @@ TRAJECTORY_COLUMNS = (
 )
 
 
-def write_trajectory_csv(path: str | Path, trajectory: Trajectory) -> None:
-    """Write the trajectory (positions to 0.1 µm, angles to 1 µrad)."""
+def write_trajectory_csv(
+    path: str | Path, trajectory: Trajectory, *, csv_max_rows: int = CSV_MAX_ROWS
+) -> Path:
+    """Write the trajectory (CSV: positions to 0.1 µm, angles to 1 µrad); returns its path.
+
+    Longer than `csv_max_rows`: `path` with the suffix .parquet (full float64 values).
+    """
     tr = trajectory
-    names = np.array(SEGMENTS)[tr.segment]
+    names = LabelColumn(tr.segment, tuple(SEGMENTS))
     columns = [
         tr.t_s,
         names,
@@ -49,9 +58,9 @@ def write_trajectory_csv(path: str | Path, trajectory: Trajectory) -> None:
     ]
     formats = ["%.4f", "s", "%.7f"] + ["%.7f"] * 3 + ["%.8f"] * 3 + ["%.6f"]
     formats += ["%.8f", "%.8f", "%.7f", "%.8f", "%.8f", "%.7f", "%.7f", "%.7f"]
-    write_csv_columns(path, TRAJECTORY_COLUMNS, columns, formats)
+    return write_table(path, TRAJECTORY_COLUMNS, columns, formats, csv_max_rows=csv_max_rows)
 
 
 def read_trajectory_csv(path: str | Path) -> dict[str, np.ndarray]:
-    """Read trajectory.csv back into columns."""
-    return read_csv_columns(path)
+    """Read trajectory.csv (or trajectory.parquet) back into columns."""
+    return read_table(path)

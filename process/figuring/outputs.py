@@ -1,13 +1,12 @@
 """Figuring's files: figuring.png, dwell.csv, residual.csv, tables, report figures.
 
-Tables are CSV or Parquet; the figures are report.json's `figuring`. Each writes one file at
-the path it is given (the job writes into its staging folder, which is renamed into place:
-`process.staged_output`).
+Tables are CSV or Parquet (`process.tables.write_table`, re-exported here); the figures are
+report.json's `figuring`. Each writes one file at the path it is given (the job writes into
+its staging folder, which is renamed into place: `process.staged_output`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -17,7 +16,7 @@ from process.figuring.dwell_solver import DwellSolution
 from process.figuring.feed_profile import FeedProfile
 from process.figuring.prediction import FiguringPrediction
 from process.figuring.surface_map import PlacedSurface
-from process.tables import write_csv_columns
+from process.tables import CSV_MAX_ROWS, write_csv_columns, write_table
 
 __all__ = [
     "CSV_MAX_ROWS",
@@ -27,9 +26,6 @@ __all__ = [
     "write_residual_csv",
     "write_table",
 ]
-
-CSV_MAX_ROWS = 1_000_000
-"""Default `[output] csv_max_rows`: longer tables are written as Parquet."""
 
 
 def write_dwell_csv(path: str | Path, solution: DwellSolution) -> None:
@@ -60,35 +56,6 @@ def write_residual_csv(path: str | Path, prediction: FiguringPrediction) -> None
         ],
         ("%.4f", "%.4f", "%.6e", "%.6e", "%.6e"),
     )
-
-
-def write_table(
-    path_without_suffix: str | Path,
-    names: Sequence[str],
-    columns: Sequence[np.ndarray],
-    formats: Sequence[str],
-    *,
-    csv_max_rows: int = CSV_MAX_ROWS,
-) -> Path:
-    """`<path>.csv`, or `<path>.parquet` (same column names) beyond csv_max_rows rows.
-
-    Returns the path written.
-    """
-    rows = len(columns[0]) if columns else 0
-    base = Path(path_without_suffix)
-    if rows <= csv_max_rows:
-        target = base.with_suffix(".csv")
-        write_csv_columns(target, names, columns, formats)
-        return target
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
-    target = base.with_suffix(".parquet")
-    table = pa.table(
-        {name: np.asarray(column) for name, column in zip(names, columns, strict=True)}
-    )
-    pq.write_table(table, target, compression="zstd")
-    return target
 
 
 def _stats_title(name: str, values: np.ndarray) -> str:

@@ -7,7 +7,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from process.tables import read_csv_columns, write_csv_columns
+from process import tables
+from process.tables import (
+    LabelColumn,
+    TableError,
+    read_csv_columns,
+    read_table,
+    read_table_columns,
+    table_name,
+    write_csv_columns,
+    write_parquet_columns,
+    write_table,
+)
 
 
 def _python_text(columns, formats) -> list[str]:
@@ -74,3 +85,76 @@ def test_other_formats_and_huge_values_take_the_python_path(tmp_path: Path) -> N
 def test_unequal_columns_are_refused(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="unequal length"):
         write_csv_columns(tmp_path / "t.csv", ["a", "b"], [np.zeros(2), np.zeros(3)], ["%.1f"] * 2)
+
+
+def test_a_label_column_writes_what_its_strings_write(tmp_path: Path) -> None:
+    rng = np.random.default_rng(3)
+    codes = rng.integers(0, 3, 5000).astype(np.int8)
+    labels = ("approach", "polish", "retract")
+    x = rng.normal(size=5000)
+    strings = np.array(labels)[codes]
+    for fmt in ("%.5f", "%.3e"):  # the fixed-point and the Python path
+        write_csv_columns(
+            tmp_path / "a.csv", ["s", "x"], [LabelColumn(codes, labels), x], ["s", fmt]
+        )
+        write_csv_columns(tmp_path / "b.csv", ["s", "x"], [strings, x], ["s", fmt])
+        assert (tmp_path / "a.csv").read_bytes() == (tmp_path / "b.csv").read_bytes()
+
+
+def test_the_python_path_streams_blocks_with_the_same_text(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    x = np.linspace(-1.0, 1.0, 1001)
+    x[7] = np.nan
+    write_csv_columns(tmp_path / "one.csv", ["x", "y"], [x, x**2], ["%.6e", "%.3e"])
+    monkeypatch.setattr(tables, "BLOCK_ROWS", 64)
+    write_csv_columns(tmp_path / "blocks.csv", ["x", "y"], [x, x**2], ["%.6e", "%.3e"])
+    assert (tmp_path / "one.csv").read_bytes() == (tmp_path / "blocks.csv").read_bytes()
+    assert (tmp_path / "one.csv").read_text().count("\n") == 1002
+    lines = (tmp_path / "one.csv").read_text().split("\n")
+    assert lines[8] == "," and lines[9] == "-9.840000e-01,9.683e-01"  # NaN: empty cells
+
+
+def test_parquet_beyond_csv_max_rows_in_row_groups(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import pyarrow.parquet as pq
+
+    monkeypatch.setattr(tables, "BLOCK_ROWS", 100)
+    rng = np.random.default_rng(5)
+    n = 1050
+    codes = rng.integers(0, 2, n)
+    x = rng.normal(size=n)
+    x[3] = np.nan
+    names, formats = ("t_s", "segment", "x_m"), ("%.3f", "s", "%.6f")
+    columns = [np.arange(n) * 1e-3, LabelColumn(codes, ("a", "b")), x]
+    assert table_name("t", n, n) == "t.csv" and table_name("t", n, n - 1) == "t.parquet"
+    assert write_table(tmp_path / "t.csv", names, columns, formats, csv_max_rows=n).name == "t.csv"
+    written = write_table(tmp_path / "t.csv", names, columns, formats, csv_max_rows=n - 1)
+    assert written == tmp_path / "t.parquet"
+    meta = pq.ParquetFile(written).metadata
+    assert (meta.num_rows, meta.num_row_groups) == (n, 11)
+    back = read_table(written)
+    assert list(back) == list(names)
+    np.testing.assert_array_equal(back["x_m"], x)  # full float64, NaN kept
+    assert back["segment"].tolist() == np.array(["a", "b"])[codes].tolist()
+    csv = read_csv_columns(tmp_path / "t.csv")
+    np.testing.assert_allclose(back["t_s"], csv["t_s"], atol=5e-4)
+    assert read_table_columns(written, ["x_m"]).keys() == {"x_m"}
+    with pytest.raises(TableError, match="no column 'y_m'"):
+        read_table_columns(written, ["y_m"])
+    # Plain string columns (not labels) become Parquet text too; an empty table has the schema.
+    write_parquet_columns(tmp_path / "s.parquet", ["s"], [np.array(["x", "y"])], text=[True])
+    assert read_table(tmp_path / "s.parquet")["s"].tolist() == ["x", "y"]
+    write_parquet_columns(tmp_path / "e.parquet", ["a"], [np.zeros(0)])
+    assert read_table(tmp_path / "e.parquet")["a"].size == 0
+
+
+def test_a_damaged_parquet_table_is_a_table_error(tmp_path: Path) -> None:
+    write_parquet_columns(tmp_path / "t.parquet", ["a"], [np.arange(5000.0)])
+    data = (tmp_path / "t.parquet").read_bytes()
+    (tmp_path / "t.parquet").write_bytes(data[: len(data) - 100])
+    with pytest.raises(TableError, match="not a readable Parquet table"):
+        read_table(tmp_path / "t.parquet")
+    with pytest.raises(TableError, match="not a readable Parquet table"):
+        read_table_columns(tmp_path / "t.parquet", ["a"])
