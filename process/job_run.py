@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import dataclasses
 import shutil
-import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -265,9 +264,15 @@ def run_job(
         timings["total"] = time.perf_counter() - start
         return JobResult(plan, trace, report, None)
 
-    # The PNGs are drawn in a child process on another core while this one goes on.
-    png_dir = Path(tempfile.mkdtemp(prefix="polishplan-plots-"))
-    plots = BackgroundTask(lambda: _write_plots(job, trajectory, trace, removal, png_dir))
+    # The PNGs are drawn in a child process on another core while this one goes on, into the
+    # staging folder (a run killed with SIGKILL leaves nothing in /tmp).
+    staged = StagedOutput(out_dir).begin()
+    try:
+        png_dir = staged.scratch("plots")
+        plots = BackgroundTask(lambda: _write_plots(job, trajectory, trace, removal, png_dir))
+    except BaseException:
+        staged.abandon()
+        raise
     try:
         say(next(stages))
         clock = time.perf_counter()
@@ -296,7 +301,7 @@ def run_job(
 
         say(next(stages))
         clock = time.perf_counter()
-        with StagedOutput(out_dir) as out:
+        with staged as out:
             rows = job.output.csv_max_rows  # beyond: trajectory.parquet, force.parquet
             n = trajectory.t_s.size
             write_trajectory_csv(
@@ -334,7 +339,7 @@ def run_job(
             write_report(out, report)
     finally:
         plots.cancel()
-        shutil.rmtree(png_dir, ignore_errors=True)
+        staged.abandon()  # nothing if the run landed
     return JobResult(plan, trace, report, scene)
 
 

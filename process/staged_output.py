@@ -83,9 +83,37 @@ class StagedOutput:
         self.directory = Path(directory)
         self._staging: Path | None = None
         self._names: list[str] = []
+        self._scratch: list[Path] = []
         self._lock: OutputLock | None = None
 
+    def begin(self) -> StagedOutput:
+        """Make the staging folder now, before the `with` block (which then lands it).
+
+        A run that fails before its `with` block calls `abandon()`.
+        """
+        return self.__enter__()
+
+    def scratch(self, name: str) -> Path:
+        """A folder inside the staging folder for intermediate files; it never lands.
+
+        The run's files made there must be moved to `path(...)` before the end (a rename on
+        one filesystem); a run killed with SIGKILL leaves it only inside its staging folder,
+        which the next run into the same folder removes.
+        """
+        if self._staging is None:
+            raise OutputError("StagedOutput.scratch used before begin()")
+        folder = self._staging / f".scratch-{name}"
+        folder.mkdir()
+        self._scratch.append(folder)
+        return folder
+
+    def abandon(self) -> None:
+        """Remove the staging folder and release the lock: nothing lands (idempotent)."""
+        self.__exit__(OutputError, None, None)
+
     def __enter__(self) -> StagedOutput:
+        if self._staging is not None:  # begun early (begin)
+            return self
         interrupts.check()
         folder = check_output_folder(self.directory)
         lock = OutputLock(folder)
@@ -145,6 +173,8 @@ class StagedOutput:
                 missing = [n for n in self._names if not (staging / n).exists()]
                 if missing:
                     raise OutputError(f"staged files were never written: {missing}")
+                for folder in self._scratch:
+                    shutil.rmtree(folder, ignore_errors=True)
                 self._land(staging)
                 if lock is not None:
                     lock.landed()

@@ -26,11 +26,16 @@ class Cli:
     """`polishplan ARGS` in a subprocess; stdout and stderr read line by line as they come."""
 
     def __init__(
-        self, *args: str, preexec_fn: Callable[[], None] | None = None, cwd: Path = ROOT
+        self,
+        *args: str,
+        preexec_fn: Callable[[], None] | None = None,
+        cwd: Path = ROOT,
+        env: dict[str, str] | None = None,
     ) -> None:
         self.process = subprocess.Popen(
             [sys.executable, "-m", "process.cli", *args],
             cwd=cwd,
+            env=None if env is None else {**os.environ, **env},
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
             text=True,

@@ -166,3 +166,21 @@ def test_no_child_outlives_a_killed_run(tmp_path: Path, args: tuple[str, ...], s
     finally:
         run.kill()
     assert all(tools.wait_until(lambda pid=pid: not tools.alive(pid), 30.0) for pid in kids)
+
+
+def test_a_killed_run_leaves_its_plots_only_in_its_staging_folder(tmp_path: Path) -> None:
+    """The plotting child draws into the staging folder, not /tmp: after a SIGKILL the only
+    trace is the staging folder beside --out, which the next run into it removes."""
+    scratch_tmp = tmp_path / "tmp"
+    scratch_tmp.mkdir()
+    run = tools.Cli("run", "--out", str(tmp_path / "out"), env={"TMPDIR": str(scratch_tmp)})
+    try:
+        run.wait_for(r"\[4/6\] exporting")  # the plotting child is drawing
+        assert tools.children(run.pid)
+        run.signal(signal.SIGKILL)
+        assert run.finish() == -signal.SIGKILL
+    finally:
+        run.kill()
+    assert list(scratch_tmp.iterdir()) == []
+    staging = [p for p in tmp_path.iterdir() if "-stage-" in p.name]
+    assert len(staging) == 1 and (staging[0] / ".scratch-plots").is_dir()
