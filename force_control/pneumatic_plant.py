@@ -140,8 +140,10 @@ class LinearPlant:
     leak_rate_1_per_s: float = 0.0
 
     def __post_init__(self) -> None:
+        # Not file keys (the [plant] models derive these; their keys are checked by the
+        # schema): the messages name the class, as for a direct call.
         _check_positive(
-            "plant",
+            "LinearPlant",
             mass_kg=self.mass_kg,
             damping_N_s_per_m=self.damping_N_s_per_m,
             stiffness_N_per_m=self.stiffness_N_per_m,
@@ -149,7 +151,8 @@ class LinearPlant:
         )
         if not (math.isfinite(self.leak_rate_1_per_s) and self.leak_rate_1_per_s >= 0.0):
             raise ScenarioError(
-                f"plant.leak_rate_1_per_s = {self.leak_rate_1_per_s!r}: must be >= 0"
+                f"LinearPlant.leak_rate_1_per_s = {self.leak_rate_1_per_s!r}: must be >= 0 "
+                "and finite [1/s]"
             )
 
     @property

@@ -55,10 +55,27 @@ def test_transfer_function_of_the_state_space_form() -> None:
 
 
 def test_bad_plant_values_are_named() -> None:
-    with pytest.raises(ScenarioError, match=r"plant\.mass_kg = -1\.0: must be > 0"):
+    with pytest.raises(ScenarioError, match=r"^LinearPlant\.mass_kg = -1\.0: must be > 0"):
         LinearPlant(
             mass_kg=-1.0,
             damping_N_s_per_m=1.0,
             stiffness_N_per_m=1.0,
             force_rate_gain_N_per_V_s=1.0,
         )
+
+
+def test_linear_plant_errors_name_the_class_not_a_file_key() -> None:
+    """LinearPlant's fields are derived by the [plant] models (only mass_kg is a file key, and
+    the schema checks it): a bad value can only come from a direct call, so the message names
+    the class. No scenario or job file has a leak_rate key."""
+    from pathlib import Path
+
+    good = dict(
+        mass_kg=1.0, damping_N_s_per_m=1.0, stiffness_N_per_m=1.0, force_rate_gain_N_per_V_s=1.0
+    )
+    with pytest.raises(ScenarioError, match=r"^LinearPlant\.leak_rate_1_per_s = -1\.0: must be"):
+        LinearPlant(**good, leak_rate_1_per_s=-1.0)
+    with pytest.raises(ScenarioError, match=r"^LinearPlant\.damping_N_s_per_m = 0"):
+        LinearPlant(**{**good, "damping_N_s_per_m": 0})
+    reference = (Path(__file__).parents[2] / "docs" / "schema.md").read_text()
+    assert "leak_rate" not in reference
