@@ -206,6 +206,7 @@ def _command_force(args: argparse.Namespace) -> int:
 
 def _command_run(args: argparse.Namespace) -> int:
     from process.output_folder import OutputLock, check_output_folder
+    from process.resources import use_memory_budget
 
     budget = _memory_budget(args)
     if args.job is not None:
@@ -213,7 +214,9 @@ def _command_run(args: argparse.Namespace) -> int:
 
         check_input_file(args.job, "job file")
     folder = check_output_folder(args.out)
-    with OutputLock(folder):  # a second run into the same folder: exit 2 naming this one
+    with OutputLock(folder), use_memory_budget(budget):
+        # A second run into the same folder: exit 2 naming this one. The job's mesh files and
+        # measured map are checked against the budget as they are loaded.
         return _run_locked(args, folder, budget)
 
 

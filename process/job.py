@@ -48,6 +48,7 @@ from process.job_tables import (
     ToolParams,
 )
 from process.motion_program import ExportSettings
+from process.resources import check_mesh_file
 from process.surface_model import StiffnessRegion, SurfaceModel
 from robot_description import RobotGeometry, load_geometry
 from robot_description.schema.files import apply_overrides, check_input_file, read_toml
@@ -168,6 +169,7 @@ def _workpiece(model: BaseModel | None, base: Path) -> Workpiece:
         return _build(WORKPIECE_KINDS[model.kind], model, "workpiece")  # type: ignore[attr-defined]
     mesh = _build(MeshFileTable, model, "workpiece")
     path = check_input_file(base / mesh.mesh_file, "workpiece.mesh_file", JobError)
+    check_mesh_file(path, "workpiece.mesh_file", JobError)  # before trimesh loads it
     try:
         return MeshWorkpiece.load(path, mesh.placement)
     except PlannerError as exc:
@@ -254,6 +256,7 @@ def _surface(model: BaseModel | None, base: Path) -> SurfaceModel:
     name = getattr(model, "real_mesh_file", None)
     if name is not None:
         path = check_input_file(base / name, "surface.real_mesh_file", JobError)
+        check_mesh_file(path, "surface.real_mesh_file", JobError)
         try:
             given["real_mesh"] = MeshWorkpiece.load(path)
         except PlannerError as exc:

@@ -19,12 +19,16 @@ import math
 import os
 import re
 import resource
-import stat
+from collections.abc import Iterator
+from contextlib import contextmanager
+from contextvars import ContextVar
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from process.exceptions import ProcessError
+from robot_description.schema.files import check_input_file as check_input_file_of_schema
+from robot_description.schema.files import format_bytes as _size
 
 __all__ = [
     "MAX_INPUT_FILE_BYTES",
@@ -33,11 +37,16 @@ __all__ = [
     "ResourceEstimate",
     "check_budget",
     "check_input_file",
+    "check_map_file",
+    "check_mesh_file",
     "check_output_room",
     "default_memory_budget",
     "estimate_job",
+    "estimate_mesh_faces",
     "estimate_scenario",
+    "memory_budget",
     "parse_memory",
+    "use_memory_budget",
 ]
 
 MAX_INPUT_FILE_BYTES = 4 * 2**20
@@ -68,6 +77,20 @@ OUTPUT_PER_CELL_B = 20
 """removal.csv per grid cell, a lower bound (28 B per cell inside the aperture measured)."""
 OUTPUT_FIXED_B = 4 * 2**20
 """preview.html and the PNGs, a lower bound (4.4 MB + 0.3 MB on the default job)."""
+MEMORY_PER_MESH_FACE_B = 400
+"""Peak memory per triangle of a mesh file, loaded and ray-cast (trimesh: vertices, faces,
+normals, the ray tree). Measured from 200 k to 800 k triangles: 560 B (STL), 520 B (PLY),
+460 B (OBJ) more per added triangle."""
+MESH_FILE_BYTES_PER_FACE_MAX = {".obj": 256}
+"""Most bytes a triangle takes in a text mesh file, by suffix (else 512 B: an ASCII STL facet
+with full-precision numbers is ~280 B, indented ~400 B; an OBJ face ~40 B with its share of
+the vertices, ~200 B with normals and texture coordinates): size / this is a lower bound of
+its triangles."""
+MESH_HEADER_BYTES = 4096
+MAP_MEMORY_PER_FILE_BYTE = {".csv": 4}
+"""Peak memory of reading a measured map per byte of its file, a lower bound: a CSV grid
+9.1 B (numpy's genfromtxt), a .npy 2.1 B measured; binary formats (.npy, .h5, .datx, .dat:
+float32 or compressed on disk, float64 in memory) at least 1 B."""
 TRANSFER_S = 10.0
 """Approach and retract: at least this long [s] (10 s on the default job)."""
 TABLE_STEP_M = 2.5e-4
@@ -96,13 +119,6 @@ class ResourceEstimate:
     output_bytes: int
     largest_file_bytes: int
     drivers: str
-
-
-def _size(n_bytes: float) -> str:
-    for unit, scale in (("TiB", 2**40), ("GiB", 2**30), ("MiB", 2**20), ("kiB", 2**10)):
-        if n_bytes >= scale:
-            return f"{n_bytes / scale:.3g} {unit}"
-    return f"{n_bytes:.0f} B"
 
 
 def parse_memory(text: str) -> int:
@@ -157,11 +173,15 @@ def estimate_job(job: Any) -> ResourceEstimate:
     half = job.workpiece.aperture_radius_m + job.tool.pad_radius_m + job.tool.eccentricity_m
     cells = math.ceil(2.0 * half / job.preston.grid_step_m + 1.0) ** 2
     table = length / TABLE_STEP_M
+    pieces = [job.workpiece, getattr(job.surface, "real_mesh", None)]
+    meshes = [getattr(piece, "mesh", None) for piece in pieces]
+    faces = sum(len(m.faces) for m in meshes if hasattr(m, "faces"))
     memory = (
         BASE_MEMORY_B
         + samples * MEMORY_PER_SAMPLE_B
         + cells * MEMORY_PER_CELL_B
         + table * MEMORY_PER_TABLE_POINT_B
+        + faces * MEMORY_PER_MESH_FACE_B
     )
     return ResourceEstimate(
         samples=samples,
@@ -177,6 +197,7 @@ def estimate_job(job: Any) -> ResourceEstimate:
             "path.laps, path.passes), "
             f"{cells:,} removal grid cells (workpiece size / preston.grid_step_m = "
             f"{job.preston.grid_step_m:g} m)"
+            + (f", {faces:,} mesh triangles (workpiece.mesh_file)" if faces else "")
         ),
     )
 
@@ -242,23 +263,94 @@ def check_output_room(estimate: ResourceEstimate, folder: Path) -> None:
 def check_input_file(path: str | Path, what: str, max_bytes: int = MAX_INPUT_FILE_BYTES) -> None:
     """Refuse before reading what is not a regular file of at most `max_bytes`.
 
+    The schema's check (`robot_description.schema.files.check_input_file`) with this
+    module's error; a missing file is left to the loader's own message.
+
     Raises:
-        ResourceError: A device, a FIFO, a folder, a huge file (missing files are left to
-            the loader's own message).
+        ResourceError: A device, a FIFO, a folder, a huge file.
     """
+    check_input_file_of_schema(path, what, ResourceError, max_bytes=max_bytes, missing_ok=True)
+
+
+_BUDGET: ContextVar[int | None] = ContextVar("polishplan_memory_budget", default=None)
+
+
+def memory_budget() -> int:
+    """The memory budget in force: `--max-memory` (`use_memory_budget`), else the default."""
+    budget = _BUDGET.get()
+    return default_memory_budget() if budget is None else budget
+
+
+@contextmanager
+def use_memory_budget(budget_bytes: int) -> Iterator[None]:
+    """Within the block, `memory_budget()` is `budget_bytes` (the CLI's --max-memory).
+
+    The loaders of the files a job names (meshes, the measured map) check against it.
+    """
+    token = _BUDGET.set(budget_bytes)
     try:
-        info = os.stat(path)
-    except FileNotFoundError:
-        return
-    except OSError as exc:
-        raise ResourceError(f"{path}: cannot read the {what}: {exc.strerror}") from exc
-    if stat.S_ISDIR(info.st_mode):
-        raise ResourceError(f"{path}: a folder, not a {what}")
-    if not stat.S_ISREG(info.st_mode):
-        raise ResourceError(f"{path}: not a regular file (a device or a pipe), not a {what}")
-    if info.st_size > MAX_INPUT_FILE_BYTES:
-        raise ResourceError(
-            f"{path}: {_size(info.st_size)}; a {what} may be at most {_size(MAX_INPUT_FILE_BYTES)}"
+        yield
+    finally:
+        _BUDGET.reset(token)
+
+
+def estimate_mesh_faces(path: str | Path) -> int:
+    """Triangles a mesh file holds, a lower bound, from its header or its size (not loaded).
+
+    Binary STL: the count in its header; PLY: its `element face` line; anything else (ASCII
+    STL, OBJ, ...): the file's size / the most bytes a triangle takes there
+    (`MESH_FILE_BYTES_PER_FACE_MAX`).
+    """
+    path = Path(path)
+    size = path.stat().st_size
+    with path.open("rb") as stream:
+        head = stream.read(MESH_HEADER_BYTES)
+    suffix = path.suffix.lower()
+    if suffix == ".stl" and len(head) >= 84:  # binary: 84 + 50 B a triangle, exactly
+        count = int.from_bytes(head[80:84], "little")
+        if 84 + 50 * count == size:
+            return count
+    if suffix == ".ply" and head.startswith(b"ply"):
+        match = re.search(rb"\nelement\s+face\s+(\d+)", head)
+        if match:
+            return int(match.group(1))
+    return size // MESH_FILE_BYTES_PER_FACE_MAX.get(suffix, 512)
+
+
+def check_mesh_file(path: str | Path, key: str, error: type[ValueError] = ResourceError) -> int:
+    """Refuse a mesh file whose loading would exceed the memory budget in force.
+
+    Returns the estimated triangle count.
+
+    Raises:
+        error: With the file, its triangles, the figure and the budget.
+    """
+    faces = estimate_mesh_faces(path)
+    need = BASE_MEMORY_B + faces * MEMORY_PER_MESH_FACE_B
+    budget = memory_budget()
+    if need > budget:
+        raise error(
+            f"{key} = {str(path)[:200]!r}: {faces:,} triangles or more would need at least "
+            f"{_size(need)} of memory, over the budget of {_size(budget)} (--max-memory); "
+            "decimate the mesh or raise --max-memory"
         )
-    if not os.access(path, os.R_OK):
-        raise ResourceError(f"{path}: the {what} is not readable")
+    return faces
+
+
+def check_map_file(path: str | Path, key: str, error: type[ValueError] = ResourceError) -> None:
+    """Refuse a measured-surface map whose reading would exceed the memory budget in force.
+
+    Raises:
+        error: With the file, its size, the figure and the budget.
+    """
+    path = Path(path)
+    size = path.stat().st_size
+    factor = MAP_MEMORY_PER_FILE_BYTE.get(path.suffix.lower(), 1)
+    need = BASE_MEMORY_B + size * factor
+    budget = memory_budget()
+    if need > budget:
+        raise error(
+            f"{key} = {str(path)[:200]!r}: a {_size(size)} map would need at least "
+            f"{_size(need)} of memory to read, over the budget of {_size(budget)} "
+            "(--max-memory); resample the map or raise --max-memory"
+        )

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import copy
 import math
+import os
 import stat
 import tomllib
 from collections.abc import Mapping
@@ -17,25 +18,55 @@ from typing import Any
 
 from robot_description.schema.models import SchemaError
 
-__all__ = ["MAX_FILE_BYTES", "apply_overrides", "check_input_file", "read_toml"]
+__all__ = ["MAX_FILE_BYTES", "apply_overrides", "check_input_file", "format_bytes", "read_toml"]
 
 MAX_FILE_BYTES = 64 * 1024 * 1024
 """Largest TOML file read [bytes]."""
 
 
-def check_input_file(path: str | Path, key: str, error: type[ValueError] = SchemaError) -> Path:
-    """`path` if it names a readable regular file, else `error` naming `key` and the path."""
+def format_bytes(n_bytes: float) -> str:
+    """A size for messages: '4 MiB', '1.5 GiB' (1024-based)."""
+    for unit, scale in (("TiB", 2**40), ("GiB", 2**30), ("MiB", 2**20), ("kiB", 2**10)):
+        if n_bytes >= scale:
+            return f"{n_bytes / scale:.3g} {unit}"
+    return f"{n_bytes:.0f} B"
+
+
+def check_input_file(
+    path: str | Path,
+    key: str,
+    error: type[ValueError] = SchemaError,
+    *,
+    max_bytes: int | None = None,
+    missing_ok: bool = False,
+) -> Path:
+    """`path` if it names a readable regular file, else `error` naming `key` and the path.
+
+    Nothing is opened: a device (`/dev/zero`), a FIFO or a folder is refused before a byte is
+    read, and so is a file over `max_bytes`. `missing_ok`: a missing file passes (the loader
+    says so in its own words).
+    """
     path = Path(path)
+    shown = repr(str(path)[:200])
     try:
-        mode = path.stat().st_mode
+        info = path.stat()
     except FileNotFoundError:
-        raise error(f"{key} = {str(path)!r}: no such file") from None
+        if missing_ok:
+            return path
+        raise error(f"{key} = {shown}: no such file") from None
     except (OSError, ValueError) as exc:  # too long a name, a NUL byte, no permission
-        raise error(f"{key} = {str(path)[:200]!r}: cannot be read ({exc})") from None
-    if stat.S_ISDIR(mode):
-        raise error(f"{key} = {str(path)!r}: is a folder, must be a file")
-    if not stat.S_ISREG(mode):
-        raise error(f"{key} = {str(path)!r}: is not a regular file (a device or a pipe?)")
+        raise error(f"{key} = {shown}: cannot be read ({exc})") from None
+    if stat.S_ISDIR(info.st_mode):
+        raise error(f"{key} = {shown}: is a folder, must be a file")
+    if not stat.S_ISREG(info.st_mode):
+        raise error(f"{key} = {shown}: is not a regular file (a device or a pipe?)")
+    if max_bytes is not None and info.st_size > max_bytes:
+        raise error(
+            f"{key} = {shown}: {format_bytes(info.st_size)}; may be at most "
+            f"{format_bytes(max_bytes)}"
+        )
+    if not os.access(path, os.R_OK):
+        raise error(f"{key} = {shown}: is not readable")
     return path
 
 
@@ -53,9 +84,7 @@ def read_toml(path: str | Path, what: str, error: type[ValueError] = SchemaError
     """
     path = Path(path)
     try:
-        check_input_file(path, f"{what} file", error)
-        if path.stat().st_size > MAX_FILE_BYTES:
-            raise error(f"{path}: larger than {MAX_FILE_BYTES} bytes; not a {what} file")
+        check_input_file(path, f"{what} file", error, max_bytes=MAX_FILE_BYTES)
         with path.open("rb") as stream:
             return tomllib.load(stream)
     except error as exc:

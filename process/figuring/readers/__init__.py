@@ -14,6 +14,8 @@ from process.figuring.readers.fourd_h5 import read_4d_h5
 from process.figuring.readers.grid_files import read_csv_grid, read_npy_array
 from process.figuring.readers.metropro_dat import read_metropro_dat
 from process.figuring.readers.zygo_datx import read_zygo_datx
+from process.resources import check_map_file
+from robot_description.schema.files import check_input_file
 
 __all__ = [
     "READERS",
@@ -46,6 +48,9 @@ def read_measured_surface(path: str | Path) -> RawSurface:
             f"figuring.measured_surface_file = {str(path)!r}: unknown format {suffix!r} "
             f"(one of {', '.join(sorted(READERS))})"
         )
-    if not Path(path).is_file():
-        raise MeasuredSurfaceError(f"figuring.measured_surface_file = {str(path)!r}: no such file")
+    key = "figuring.measured_surface_file"
+    # A device, a FIFO or a folder is refused before a byte is read, a map too big for the
+    # memory budget (--max-memory) before it is decoded.
+    check_input_file(path, key, MeasuredSurfaceError)
+    check_map_file(path, key, MeasuredSurfaceError)
     return READERS[suffix](path)
