@@ -57,8 +57,16 @@ BASE_MEMORY_B = 320 * 2**20
 """Peak resident memory of a run without its samples and grid: the libraries, the robot,
 the preview (fit: 342 MiB; 20 MiB less, so that the estimate stays a lower bound)."""
 MEMORY_PER_SAMPLE_B = 450
-"""Peak memory per servo sample of a run. Measured peak RSS: the plate 423 MiB at 91 k
-samples, at a quarter of the feed 532 MiB at 337 k samples (the same grid)."""
+"""Peak memory per servo sample of a run writing CSV tables. Measured peak RSS: the plate
+476 MiB at 91 k samples, at a quarter of the feed 601 MiB at 333 k samples (the same grid):
+540 B a sample."""
+MEMORY_PER_SAMPLE_PARQUET_B = 350
+"""The same for a run writing Parquet tables (more rows than `[output] csv_max_rows`): the
+segment column stays codes, the tables go out in row groups. Measured: 571 and 657 MiB at
+91 k and 333 k samples, 373 B a sample."""
+PARQUET_MEMORY_B = 80 * 2**20
+"""What writing Parquet adds once: pyarrow itself (55 MiB) and its writer's buffers (the
+same plate job: 95 MiB more than with CSV tables)."""
 MEMORY_PER_CELL_B = 200
 """Peak memory per removal grid cell: the plate 423 MiB at 213 k cells, at half the grid
 step 553 MiB at 848 k cells (the same samples)."""
@@ -176,9 +184,12 @@ def estimate_job(job: Any) -> ResourceEstimate:
     pieces = [job.workpiece, getattr(job.surface, "real_mesh", None)]
     meshes = [getattr(piece, "mesh", None) for piece in pieces]
     faces = sum(len(m.faces) for m in meshes if hasattr(m, "faces"))
+    output = getattr(job, "output", None)
+    parquet = output is not None and samples > output.csv_max_rows
     memory = (
         BASE_MEMORY_B
-        + samples * MEMORY_PER_SAMPLE_B
+        + (PARQUET_MEMORY_B + samples * MEMORY_PER_SAMPLE_PARQUET_B if parquet else 0)
+        + (0 if parquet else samples * MEMORY_PER_SAMPLE_B)
         + cells * MEMORY_PER_CELL_B
         + table * MEMORY_PER_TABLE_POINT_B
         + faces * MEMORY_PER_MESH_FACE_B

@@ -124,7 +124,10 @@ def write_parquet_columns(
         [(n, label if k else pa.float64()) for n, k in zip(names, kinds, strict=True)]
     )
     n = len(columns[0]) if columns else 0
-    with pq.ParquetWriter(path, schema, compression="zstd") as writer:
+    # Dictionary pages only for the text columns: tried on float columns they made writing
+    # 5x slower and the file 25 % larger (benchmarks/bench_tables.py).
+    dictionary = [n for n, k in zip(names, kinds, strict=True) if k]
+    with pq.ParquetWriter(path, schema, compression="zstd", use_dictionary=dictionary) as writer:
         for start in range(0, max(n, 1), BLOCK_ROWS):
             stop = min(start + BLOCK_ROWS, n)
             arrays = [
