@@ -220,6 +220,13 @@ def _command_run(args: argparse.Namespace) -> int:
         return _run_locked(args, folder, budget)
 
 
+def _run_files(folder: Path) -> list[str]:
+    """The files the run wrote (its tables are CSV or Parquet: `[output] csv_max_rows`)."""
+    from process.staged_output import RUN_FILES
+
+    return sorted(p.name for p in folder.iterdir() if p.name in RUN_FILES)
+
+
 def _program_line(program: ProgramReport | None) -> str:
     """The run summary's line about the motion program (none in a figures-only run)."""
     if program is None:
@@ -238,11 +245,17 @@ def _program_line(program: ProgramReport | None) -> str:
 def _run_locked(args: argparse.Namespace, folder: Path, budget: int) -> int:
     from process.job import load_job
     from process.job_run import RUN_STAGES, run_job
-    from process.resources import check_budget, check_output_room, estimate_job
+    from process.resources import (
+        check_budget,
+        check_output_room,
+        check_program_lines,
+        estimate_job,
+    )
 
     job = load_job(args.job)
     estimate = estimate_job(job)
     check_budget(estimate, budget)
+    check_program_lines(job)
     check_output_room(estimate, folder)
     print(f"polishplan run: {job.name} ({job.source})", flush=True)
     stage = {"n": 0}
@@ -329,11 +342,7 @@ def _run_locked(args: argparse.Namespace, folder: Path, budget: int) -> int:
         ),
         ("runtime", f"{time.perf_counter() - clock['t']:.2f} s"),
         ("motion program", _program_line(report.program)),
-        (
-            "outputs",
-            f"{args.out}/{{trajectory.csv, program.pmc, force.csv, removal.csv, report.json, "
-            "force.png, trajectory.png, removal.png, preview.html}",
-        ),
+        ("outputs", f"{args.out}/{{{', '.join(_run_files(Path(args.out)))}}}"),
     ]
     _print_table(rows)
     print(f"  preview: {Path(args.out).resolve() / 'preview.html'} (standalone, opens offline)")

@@ -15,6 +15,7 @@ FIFO is refused before a byte is read).
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 import re
@@ -40,6 +41,7 @@ __all__ = [
     "check_map_file",
     "check_mesh_file",
     "check_output_room",
+    "check_program_lines",
     "default_memory_budget",
     "estimate_job",
     "estimate_mesh_faces",
@@ -211,6 +213,45 @@ def estimate_job(job: Any) -> ResourceEstimate:
             + (f", {faces:,} mesh triangles (workpiece.mesh_file)" if faces else "")
         ),
     )
+
+
+def check_program_lines(job: Any) -> None:
+    """Refuse a job whose program cannot fit `export.lines_per_program`, before any work.
+
+    A lower bound of the lines the export needs: the longest stretch between rest points of
+    the polishing path takes at least its length / the highest feed, and a move line covers
+    at most one segment time (`export.segment_rule = "fixed"`: `export.segment_time_ms`;
+    "longest": the dialect's maximum, 4 096 ms). The exporter checks the real count. It
+    holds because the tool comes to rest only at the path's rest points and its ends: every
+    path kind is tangent-continuous (G2-blended), so the feed never drops to zero between.
+
+    Raises:
+        ResourceError: The same advice as the exporter's, with the figures.
+    """
+    from process.dialects import DIALECTS
+
+    export = job.export
+    if export.mode != "program":
+        return
+    try:
+        planar = job.path.build_planar(job.workpiece)
+    except (TypeError, AttributeError, ValueError):
+        return  # the planner will say what is wrong with the path
+    cuts = [0.0, *planar.rest_points.tolist(), planar.length]
+    stretch_m = max(b - a for a, b in itertools.pairwise(cuts))
+    feed = max(job.planner.feed_m_s, getattr(job.planner, "feed_max_m_s", None) or 0.0)
+    longest = export.segment_rule == "longest"
+    step_ms = DIALECTS[export.dialect].max_segment_ms if longest else export.segment_time_ms
+    lines = math.ceil(stretch_m / feed * 1e3 / step_ms)
+    if lines > export.lines_per_program:
+        raise ResourceError(
+            f"export.lines_per_program = {export.lines_per_program}: a stretch of "
+            f"{stretch_m:.4g} m between rest points at planner.feed_m_s = {feed:g} m/s needs at "
+            f"least {lines:,} lines of {step_ms:g} ms (export.segment_rule = "
+            f'"{export.segment_rule}"); raise it, set export.mode = "rotary" to stream the job '
+            "through the rotary buffer, or set path.rest_between_passes = true for a rest point "
+            "(and a program split) after every pass"
+        )
 
 
 def estimate_scenario(scenario: Any) -> ResourceEstimate:

@@ -134,3 +134,73 @@ def test_one_input_file_check_with_each_callers_limit(tmp_path: Path) -> None:
     with pytest.raises(ResourceError, match=r"job file = .*5 MiB; may be at most 4 MiB"):
         check_input_file(program, "job file")
     check_input_file(tmp_path / "missing.toml", "job file")  # left to the loader's message
+
+
+def _longest_stretch_lines(rule: str, step_s: float) -> int:
+    """The lines of the longest stretch between rest points the exporter would write."""
+    from planner import (
+        CircleLineCircleParams,
+        FlatPlate,
+        ToolPath,
+        build_circle_line_circle,
+        plan_polishing,
+    )
+    from process.pvt_segments import select_boundaries
+    from robot_description import HybridRobot
+
+    robot = HybridRobot()
+    path = ToolPath(build_circle_line_circle(CircleLineCircleParams()), FlatPlate())
+    trajectory = plan_polishing(robot, path).trajectory
+    force = np.where(trajectory.mask("polish"), 10.0, 0.0)
+    plan = select_boundaries(
+        robot, trajectory, force, tolerance_m=2e-5, max_segment_s=step_s, rule=rule
+    )
+    starts = [0, *[k for k in np.flatnonzero(plan.rest[plan.bounds[:-1]]) if k]]
+    return int(np.max(np.diff([*starts, len(plan.bounds) - 1])))
+
+
+@pytest.mark.parametrize(("rule", "step_s"), [("fixed", 0.02), ("longest", 4.0959998)])
+def test_the_program_line_bound_never_exceeds_the_exporters_count(rule: str, step_s: float) -> None:
+    from types import SimpleNamespace
+
+    from planner import CircleLineCircleParams, FlatPlate, PlannerLimits
+    from process.motion_program import ExportSettings
+    from process.resources import check_program_lines
+
+    actual = _longest_stretch_lines(rule, step_s)
+
+    def job(limit: int) -> SimpleNamespace:
+        export = ExportSettings(segment_rule=rule, lines_per_program=max(limit, 10))
+        return SimpleNamespace(
+            export=export,
+            path=CircleLineCircleParams(),
+            workpiece=FlatPlate(),
+            planner=PlannerLimits(),
+        )
+
+    check_program_lines(job(actual))  # what the exporter needs passes
+    if rule == "fixed":  # the bound is close: 20 ms a line along 1.6 m at 20 mm/s
+        with pytest.raises(ResourceError, match=r"needs at least 4,03\d lines of 20 ms"):
+            check_program_lines(job(4000))
+        assert 4000 < actual < 1.2 * 4032
+
+
+def test_a_program_too_long_for_lines_per_program_is_refused_before_the_work(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import process.job_run
+
+    def never(*args, **kwargs):
+        raise AssertionError("run_job was called")
+
+    monkeypatch.setattr(process.job_run, "run_job", never)
+    job = tmp_path / "job.toml"
+    job.write_text(
+        DEFAULT_JOB_PATH.read_text().replace("laps = 1", "laps = 16")
+        + '\n[export]\nsegment_rule = "fixed"\n'
+    )
+    assert polishplan(["run", str(job), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "export.lines_per_program = 20000" in err[0]
+    assert "62,9" in err[0] and 'export.mode = "rotary"' in err[0]
+    assert not (tmp_path / "out").exists()
