@@ -55,20 +55,21 @@ MAX_INPUT_FILE_BYTES = 4 * 2**20
 """Largest job, scenario or geometry file read [bytes] (the examples are ~2 kB)."""
 MAX_PROGRAM_FILE_BYTES = 1 * 2**30
 """Largest motion program read back [bytes] (the default job's is 0.4 MB)."""
-BASE_MEMORY_B = 320 * 2**20
+BASE_MEMORY_B = 280 * 2**20
 """Peak resident memory of a run without its samples and grid: the libraries, the robot,
-the preview (fit: 342 MiB; 20 MiB less, so that the estimate stays a lower bound)."""
+the preview (fit: 297 MiB with the force kernels loaded from numba's cache; less, so that
+the estimate stays a lower bound)."""
 MEMORY_PER_SAMPLE_B = 450
 """Peak memory per servo sample of a run writing CSV tables. Measured peak RSS: the plate
-476 MiB at 91 k samples, at a quarter of the feed 601 MiB at 333 k samples (the same grid):
-540 B a sample."""
+385 MiB at 91 k samples, at a quarter of the feed 509 MiB at 333 k samples (the same grid):
+537 B a sample."""
 MEMORY_PER_SAMPLE_PARQUET_B = 350
 """The same for a run writing Parquet tables (more rows than `[output] csv_max_rows`): the
-segment column stays codes, the tables go out in row groups. Measured: 571 and 657 MiB at
-91 k and 333 k samples, 373 B a sample."""
-PARQUET_MEMORY_B = 80 * 2**20
+segment column stays codes, the tables go out in row groups. Measured: 437 and 541 MiB at
+91 k and 333 k samples (430 B a sample; 373 B in a second series)."""
+PARQUET_MEMORY_B = 60 * 2**20
 """What writing Parquet adds once: pyarrow itself (55 MiB) and its writer's buffers (the
-same plate job: 95 MiB more than with CSV tables)."""
+plate job at two feeds: 32-52 MiB more than with CSV tables; 95 MiB in a second series)."""
 MEMORY_PER_CELL_B = 200
 """Peak memory per removal grid cell: the plate 423 MiB at 213 k cells, at half the grid
 step 553 MiB at 848 k cells (the same samples)."""

@@ -169,8 +169,9 @@ def test_the_budget_is_the_users_to_set() -> None:
     estimate = estimate_job(load_job())
     # The default job: 91.4 k samples delivered; the estimate is a lower bound.
     assert 85_000 <= estimate.samples <= 91_400
-    # A lower bound within 20 % of the run's measured peak (423 MiB resident).
-    assert 0.8 * 423 * 2**20 <= estimate.memory_bytes <= 423 * 2**20
+    # A lower bound within 20 % of the run's measured peak (385 MiB resident, the force
+    # kernels loaded from numba's cache).
+    assert 0.8 * 385 * 2**20 <= estimate.memory_bytes <= 385 * 2**20
     assert parse_memory("8G") == 8 * 2**30 and parse_memory("512MiB") == 512 * 2**20
     with pytest.raises(ValueError, match="at least 1M"):
         parse_memory("10")
