@@ -184,9 +184,10 @@ def estimate_job(job: Any) -> ResourceEstimate:
     half = job.workpiece.aperture_radius_m + job.tool.pad_radius_m + job.tool.eccentricity_m
     cells = math.ceil(2.0 * half / job.preston.grid_step_m + 1.0) ** 2
     table = length / TABLE_STEP_M
-    pieces = [job.workpiece, getattr(job.surface, "real_mesh", None)]
-    meshes = [getattr(piece, "mesh", None) for piece in pieces]
-    faces = sum(len(m.faces) for m in meshes if hasattr(m, "faces"))
+    faces = 0  # the triangles of the meshes the run holds
+    for piece in (job.workpiece, getattr(job.surface, "real_mesh", None)):
+        mesh: Any = getattr(piece, "mesh", None)
+        faces += len(mesh.faces) if hasattr(mesh, "faces") else 0
     output = getattr(job, "output", None)
     parquet = output is not None and samples > output.csv_max_rows
     memory = (
