@@ -44,12 +44,14 @@ from process.job_tables import (
     JobPlantTable,
     JobTable,
     MeshFileTable,
+    OutputTable,
     PrestonParams,
     PreviewTable,
     RobotTable,
     ToolParams,
 )
 from process.motion_program import ExportSettings
+from process.resources import check_mesh_file
 from process.surface_model import StiffnessRegion, SurfaceModel
 from robot_description import RobotGeometry, load_geometry
 from robot_description.schema.files import apply_overrides, check_input_file, read_toml
@@ -108,6 +110,7 @@ class Job:
     preston: PrestonParams = field(default_factory=PrestonParams)
     preview_form_exaggeration: float = 0.0
     figuring: FiguringSetup | None = None
+    output: OutputTable = field(default_factory=OutputTable)
 
 
 def _variants(kinds: dict[str, type], doc: str, base: type) -> tuple[Any, FieldInfo]:
@@ -152,6 +155,7 @@ JOB_MODEL = compose(
         "export": table(ExportSettings, "The motion program."),
         "preview": table(PreviewTable, "The preview."),
         "figuring": table(FiguringTable, "A measured map to correct (deterministic figuring)."),
+        "output": table(OutputTable, "How the run's files are written."),
     },
 )
 """The schema of a job file."""
@@ -170,6 +174,7 @@ def _workpiece(model: BaseModel | None, base: Path) -> Workpiece:
         return _build(WORKPIECE_KINDS[model.kind], model, "workpiece")  # type: ignore[attr-defined]
     mesh = _build(MeshFileTable, model, "workpiece")
     path = check_input_file(base / mesh.mesh_file, "workpiece.mesh_file", JobError)
+    check_mesh_file(path, "workpiece.mesh_file", JobError)  # before trimesh loads it
     try:
         return MeshWorkpiece.load(path, mesh.placement)
     except PlannerError as exc:
@@ -256,6 +261,7 @@ def _surface(model: BaseModel | None, base: Path) -> SurfaceModel:
     name = getattr(model, "real_mesh_file", None)
     if name is not None:
         path = check_input_file(base / name, "surface.real_mesh_file", JobError)
+        check_mesh_file(path, "surface.real_mesh_file", JobError)
         try:
             given["real_mesh"] = MeshWorkpiece.load(path)
         except PlannerError as exc:
@@ -368,6 +374,7 @@ def parse_job(data: dict[str, Any], source: str, base: Path) -> Job:
         preston=preston,
         preview_form_exaggeration=preview.form_error_exaggeration,
         figuring=figuring,
+        output=_build(OutputTable, file.output, "output"),
     )
 
 

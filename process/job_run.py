@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import dataclasses
 import shutil
-import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -65,7 +64,7 @@ from process.report import (
     write_report,
 )
 from process.staged_output import StagedOutput
-from process.tables import write_csv_columns
+from process.tables import table_name, write_csv_columns
 from process.trajectory_csv import write_trajectory_csv
 from process.visualization import PreviewScene, build_preview_scene, write_preview_html
 from robot_description import HybridRobot
@@ -292,9 +291,17 @@ def run_job(
         timings["total"] = time.perf_counter() - start
         return JobResult(plan, trace, report, None)
 
-    # The PNGs are drawn in a child process on another core while this one goes on.
-    png_dir = Path(tempfile.mkdtemp(prefix="polishplan-plots-"))
-    plots = BackgroundTask(lambda: _write_plots(job, trajectory, trace, removal, png_dir, figuring))
+    # The PNGs are drawn in a child process on another core while this one goes on, into the
+    # staging folder (a run killed with SIGKILL leaves nothing in /tmp).
+    staged = StagedOutput(out_dir).begin()
+    try:
+        png_dir = staged.scratch("plots")
+        plots = BackgroundTask(
+            lambda: _write_plots(job, trajectory, trace, removal, png_dir, figuring)
+        )
+    except BaseException:
+        staged.abandon()
+        raise
     try:
         say(next(stages))
         clock = time.perf_counter()
@@ -325,9 +332,14 @@ def run_job(
 
         say(next(stages))
         clock = time.perf_counter()
-        with StagedOutput(out_dir) as out:
+        with staged as out:
+            rows = job.output.csv_max_rows  # beyond: trajectory.parquet, force.parquet
+            n = trajectory.t_s.size
             write_trajectory_csv(
-                out.path("trajectory.csv"), trajectory, local_uv(job, trajectory.tip_position_m)
+                out.path(table_name("trajectory", n, rows)),
+                trajectory,
+                local_uv(job, trajectory.tip_position_m),
+                csv_max_rows=rows,
             )
             write_tif_csv(out.path("tif.csv"), compute_job_tif(job))
             if figuring is not None:
@@ -338,7 +350,9 @@ def run_job(
             write_preview_html(scene, out.path("preview.html"), title=f"polishplan: {job.name}")
             timings["preview"] += time.perf_counter() - clock_preview
             _write_removal_csv(out.path("removal.csv"), removal, job.workpiece.aperture_radius_m)
-            write_force_csv(out.path("force.csv"), trace, trajectory.s_m)
+            write_force_csv(
+                out.path(table_name("force", n, rows)), trace, trajectory.s_m, csv_max_rows=rows
+            )
             clock_plots = time.perf_counter()
             plots.wait()
             timings["waiting_for_plots"] = time.perf_counter() - clock_plots
@@ -363,7 +377,7 @@ def run_job(
             write_report(out, report)
     finally:
         plots.cancel()
-        shutil.rmtree(png_dir, ignore_errors=True)
+        staged.abandon()  # nothing if the run landed
     return JobResult(plan, trace, report, scene)
 
 
