@@ -241,7 +241,9 @@ def check_program_lines(job: Any) -> None:
         return  # the planner will say what is wrong with the path
     cuts = [0.0, *planar.rest_points.tolist(), planar.length]
     stretch_m = max(b - a for a, b in itertools.pairwise(cuts))
-    feed = max(job.planner.feed_m_s, getattr(job.planner, "feed_max_m_s", None) or 0.0)
+    feed = job.planner.feed_m_s
+    if getattr(job, "figuring", None) is not None:  # its feed follows the dwell map, up to
+        feed = max(feed, job.planner.feed_max_m_s)
     longest = export.segment_rule == "longest"
     step_ms = DIALECTS[export.dialect].max_segment_ms if longest else export.segment_time_ms
     lines = math.ceil(stretch_m / feed * 1e3 / step_ms)

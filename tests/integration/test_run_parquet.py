@@ -16,7 +16,7 @@ from process.trajectory_csv import TRAJECTORY_COLUMNS, read_trajectory_csv, writ
 
 ROOT = Path(__file__).parents[2]
 MAX_ROWS = 20_000  # the plate job has ~91 000 servo samples
-TRAJECTORY_DECIMALS = [4, None, 7, 7, 7, 7, 8, 8, 8, 6, 8, 8, 7, 8, 8, 7, 7, 7]
+TRAJECTORY_DECIMALS = [4, None, 7, 7, 7, 7, 8, 8, 8, 6, 8, 8, 7, 8, 8, 7, 7, 7, 7, 7]
 FORCE_DECIMALS = [4, 6, 4, 5, 8, 5, 2, 2, 8, 8]
 
 
@@ -61,7 +61,11 @@ def test_long_tables_are_parquet_with_the_csv_columns_and_values(
     assert trajectory_file.metadata.num_row_groups > 1  # streamed, not one table
     assert pq.read_schema(out / "force.parquet").names == list(FORCE_COLUMNS)
     # What the run would have written as CSV, from the same trajectory and trace.
-    expected = write_trajectory_csv(tmp_path / "trajectory.csv", result.plan.trajectory)
+    trajectory = result.plan.trajectory
+    # The default plate sits at the world origin, unturned: (u, v) = (x, y).
+    expected = write_trajectory_csv(
+        tmp_path / "trajectory.csv", trajectory, trajectory.tip_position_m[:, :2]
+    )
     assert expected.name == "trajectory.csv"
     _assert_as_the_csv(
         read_trajectory_csv(out / "trajectory.parquet"),
