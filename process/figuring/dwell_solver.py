@@ -1,6 +1,7 @@
 """The dwell map: bounded least squares, matrix-free, on float32 FFT convolutions.
 
-Find tau on the dwell region D (the clear aperture A widened by the TIF's radius) that
+Find tau on the dwell region D (the clear aperture A widened by the TIF's radius, or the part
+of it the job's path reaches: `region`) that
 minimises the residual inside A, up to a free piston c (the extra uniform removal):
 
     min_{tau, c}  sum_A (z - F h^2 (K * tau) - c)^2 + mu sum_D |grad tau|^2 h^2 (scaled)
@@ -154,7 +155,8 @@ class DwellSolution:
     Attributes:
         u_m, v_m: The grid's axes (the surface's) [m].
         dwell_s_per_m2: tau on the grid, 0 off the dwell region [s/m^2].
-        region: The dwell region's nodes (the aperture widened by the TIF radius).
+        region: The dwell region's nodes (the aperture widened by the TIF radius, or its
+            part within `solve_dwell`'s `region`).
         removal_m: F h^2 (K * tau) on the grid [m].
         residual_m: Error minus removal, piston removed, inside the aperture (NaN outside) [m].
         initial_rms_m, initial_pv_m: Of the error over the aperture [m].
@@ -241,6 +243,7 @@ def solve_dwell(
     cutoff_fraction: float = CUTOFF_FRACTION,
     max_iterations: int = MAX_ITERATIONS,
     dwell_time_tolerance: float = DWELL_TIME_TOLERANCE,
+    region: NDArray[np.bool_] | None = None,
 ) -> DwellSolution:
     """Solve the bounded dwell problem (module docstring) on the surface's grid.
 
@@ -255,6 +258,9 @@ def solve_dwell(
         max_iterations: Iteration limit of each phase.
         dwell_time_tolerance: How much the residual RMS may exceed the optimum's (a
             fraction) to save uniform dwell (module docstring; 0: the optimum itself).
+        region: Where the tool can dwell, on the surface's grid (e.g. the nodes the job's
+            path passes near). The dwell region is its intersection with the aperture
+            widened by the TIF radius; off it the dwell is 0. None: that whole disc.
     """
     clock = time.perf_counter()
     h = surface.step_m
@@ -273,7 +279,9 @@ def solve_dwell(
         raise DwellError(f"cutoff fraction {cutoff_fraction!r}: must be in [0, 1)")
     if not 0.0 <= dwell_time_tolerance < 1.0:
         raise DwellError(f"dwell time tolerance {dwell_time_tolerance!r}: must be in [0, 1)")
-    setup = build_dwell_problem(surface, tif, force_N=force_N, cutoff_fraction=cutoff_fraction)
+    setup = build_dwell_problem(
+        surface, tif, force_N=force_N, cutoff_fraction=cutoff_fraction, region=region
+    )
     problem, region = setup.problem, setup.region
     tau_scale, z_scale, mu = setup.tau_scale, setup.z_scale, setup.problem.mu
     region_t, aperture_t = problem.region, problem.aperture
@@ -283,8 +291,10 @@ def solve_dwell(
     lower, upper = tau_min / tau_scale, tau_max / tau_scale
     # The start: tau_min plus the dwell that would remove z - min z with a point-like TIF
     # (right at low frequencies, where conjugate gradients converge slowest).
-    x = np.where(region_t, np.float32(lower), np.float32(0.0))
-    x[aperture_t] += (z - z.min()) / z_scale
+    start = np.zeros(region_t.shape, np.float32)
+    start[aperture_t] = (z - z.min()) / z_scale
+    x = np.where(region_t, np.float32(lower) + start, np.float32(0.0))
+    del start
     if mu == 0:
         # Without smoothing the TIF's null space makes the unbounded optimum ring (on the 4D
         # map its least uniform dwell is 58 h instead of 14 h): the bounded iterations from
@@ -301,7 +311,10 @@ def solve_dwell(
         optimum_rms = problem.residual_rms(optimum) * z_scale
         x = trim_uniform_dwell(problem, x, lower, dwell_time_tolerance)
         projected_iterations = 0
-        if float(x[region_t].max()) > upper:  # the spread exceeds the bounds: both bind
+        # Both bounds bind (the spread exceeds them), or D does not cover A widened by the
+        # TIF radius, so a uniform dwell on D no longer removes uniformly in A and the shift
+        # to tau_min changed the objective: the bounded iterations from there.
+        if float(x[region_t].max()) > upper or setup.restricted:
             x, projected_iterations, projected_converged = solve_projected_fista(
                 problem, x, lower, upper, max_iterations, RELATIVE_TOLERANCE
             )
@@ -349,12 +362,14 @@ class DwellSetup:
         region: The dwell region on the map's grid.
         z_scale: The error's unit z_s [m].
         tau_scale: The dwell's unit tau_s [s/m^2].
+        restricted: The region is smaller than the aperture widened by the TIF radius.
     """
 
     problem: DwellProblem
     region: NDArray[np.bool_]
     z_scale: float
     tau_scale: float
+    restricted: bool = False
 
 
 def build_dwell_problem(
@@ -363,14 +378,30 @@ def build_dwell_problem(
     *,
     force_N: float,
     cutoff_fraction: float = CUTOFF_FRACTION,
+    region: NDArray[np.bool_] | None = None,
 ) -> DwellSetup:
-    """The dwell region and the scaled objective (module docstring) on an FFT-sized torus."""
+    """The dwell region and the scaled objective (module docstring) on an FFT-sized torus.
+
+    `region` (optional, on the surface's grid) restricts the dwell region (`solve_dwell`).
+    """
     h = surface.step_m
     if abs(tif.step_m - h) > 1e-9 * h:
         raise DwellError(f"TIF spacing {tif.step_m} m differs from the map's grid {h} m")
     u, v = np.meshgrid(surface.u_m, surface.v_m, indexing="ij")
     reach = float(np.max(np.hypot(u, v)[surface.aperture])) + tif.radius_m
-    region = np.hypot(u, v) <= reach + 1e-9
+    disc = np.hypot(u, v) <= reach + 1e-9
+    restricted = False
+    if region is None:
+        region = disc
+    else:
+        if region.shape != disc.shape:
+            raise DwellError(
+                f"dwell region of shape {region.shape}: must be the grid's {disc.shape}"
+            )
+        region = disc & np.asarray(region, bool)
+        restricted = bool(np.any(disc & ~region))
+        if not np.any(region):
+            raise DwellError("the dwell region has no node within the TIF's reach of the aperture")
     if np.any(region[[0, -1], :]) or np.any(region[:, [0, -1]]):
         raise DwellError(
             f"the grid (±{surface.u_m[-1]:.4f} m) must extend past the clear aperture by the "
@@ -405,4 +436,6 @@ def build_dwell_problem(
         gain * tau_scale * peak / z_scale,
         mu,
     )
-    return DwellSetup(problem=problem, region=region, z_scale=z_scale, tau_scale=tau_scale)
+    return DwellSetup(
+        problem=problem, region=region, z_scale=z_scale, tau_scale=tau_scale, restricted=restricted
+    )

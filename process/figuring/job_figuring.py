@@ -1,13 +1,15 @@
 """Figuring in `polishplan run`: dwell map -> feed along the path -> plan -> one correction.
 
 1. The dwell map is solved for the placed error (`solve_dwell`), with the bounds the path's
-   pitch and `[planner] feed_min_m_s ... feed_max_m_s` impose.
+   pitch and `[planner] feed_min_m_s ... feed_max_m_s` impose, on the nodes the path reaches
+   (within half a pitch of it: `compute_path_region`), so no dwell is asked where the tool
+   never goes.
 2. The feed along the path follows it: v(s) = clip(1 / (p tau(u(s), v(s))), ...)
    (`compute_feed_profile`), and the planner times the path with that feed as its cap.
 3. The plan delivers another dwell than asked: where a limit binds the time law goes slower
    (dt (1 - v_delivered / v_commanded) seconds too many per servo sample); the path does not
-   go everywhere the map asks for dwell (past its last line, within the TIF's reach of the
-   aperture: counted and reported, not correctable); the feed saturates at its bounds; the
+   pass every node of the dwell region (the delivered samples' rounding: counted and
+   reported, not correctable); the feed saturates at its bounds; the
    lines are discrete. The removal difference (the delivered samples' removal at the setpoint
    force minus the dwell map's where the path goes) holds the rest (`DwellDifference`).
 4. One correction pass (when that difference's RMS exceeds a quarter of the dwell map's own
@@ -43,6 +45,7 @@ __all__ = [
     "CORRECTION_THRESHOLD",
     "DwellDifference",
     "FiguringPlan",
+    "compute_path_region",
     "measure_dwell_difference",
     "plan_figuring",
 ]
@@ -125,6 +128,25 @@ class FiguringPlan:
     runtime_s: dict[str, float]
 
 
+def compute_path_region(
+    surface: PlacedSurface, uv_m: FloatArray, pitch_m: float
+) -> NDArray[np.bool_]:
+    """The grid's nodes the path covers: within half a pitch of a point of it.
+
+    A line stands for the band of half a pitch on either side; the points must lie closer
+    together than the grid's step.
+    """
+    visited = deposit_bilinear(uv_m, np.ones(uv_m.shape[0]), surface.u_m)
+    distance_m = ndimage.distance_transform_edt(visited <= 0.0) * surface.step_m
+    covered: NDArray[np.bool_] = distance_m <= 0.5 * pitch_m + 1e-9
+    return covered
+
+
+def _path_uv(path: ToolPath) -> FloatArray:
+    n = max(int(np.ceil(path.length / PATH_SAMPLE_M)), 2) + 1
+    return path.planar.evaluate(path.planar_arc_length(np.linspace(0.0, path.length, n)))[0]
+
+
 def _feed_profile(
     setup: FiguringSetup, solution: DwellSolution, path: ToolPath, limits: PlannerLimits
 ) -> FeedProfile:
@@ -162,7 +184,8 @@ def measure_dwell_difference(
     dwell map where the path goes) holds what the plan changes: the time law's slow
     stretches, the feed's saturation at its bounds, the discrete lines. Dwell the map asks for
     where the path does not go is counted apart (`uncovered_time_s`): the solver's dwell
-    region is the aperture widened by the TIF's radius, which may reach past the path.
+    region is restricted to the path's reach (`compute_path_region` on the path's points),
+    and the delivered samples may still miss a node of it by the grid's rounding.
     """
     trajectory = plan.trajectory
     polish = trajectory.mask("polish")
@@ -172,8 +195,7 @@ def measure_dwell_difference(
     surface = setup.surface
     deposited = deposit_bilinear(uv, np.full(uv.shape[0], setup.force_N * dt_s), surface.u_m)
     h = surface.step_m
-    # A line stands for the band of half a pitch on either side of it.
-    covered = ndimage.distance_transform_edt(deposited <= 0.0) * h <= 0.5 * setup.pitch_m + 1e-9
+    covered = compute_path_region(surface, uv, setup.pitch_m)
     lost = solution.region & ~covered
     u, v = np.meshgrid(surface.u_m, surface.v_m, indexing="ij")
     reachable = np.where(covered, solution.dwell_s_per_m2, 0.0)
@@ -217,6 +239,7 @@ def plan_figuring(
     timings: dict[str, float] = {}
     table = setup.table
     tau_min, tau_max = compute_dwell_bounds(setup.pitch_m, limits.feed_min_m_s, limits.feed_max_m_s)
+    reach = compute_path_region(setup.surface, _path_uv(path), setup.pitch_m)
 
     def solve(surface: PlacedSurface) -> DwellSolution:
         return solve_dwell(
@@ -227,6 +250,7 @@ def plan_figuring(
             max_dwell_s_per_m2=tau_max,
             cutoff_fraction=table.smoothing_cutoff_fraction,
             max_iterations=table.max_iterations,
+            region=reach,
         )
 
     clock = time.perf_counter()

@@ -213,3 +213,43 @@ def test_a_figuring_job_needs_a_pitch_a_feed_range_and_one_force(
     assert polishplan(["run", str(tmp_path / "job.toml"), "--out", str(out)]) == 2
     assert message in capsys.readouterr().err
     assert not out.exists() or not any(out.iterdir())
+
+
+def test_a_raster_short_of_the_dwell_region_gets_the_dwell_inside_its_reach(
+    tmp_path: Path,
+) -> None:
+    # The raster stops at 55 mm, 15 mm short of the aperture + TIF radius (70 mm): the dwell
+    # is solved only where the path passes, so none is asked where it never comes.
+    from process.figuring.dwell_solver import compute_dwell_bounds, solve_dwell
+    from process.figuring.job_figuring import compute_path_region
+
+    _write_map(tmp_path, 1)
+    data = _job_data("map_1.npy")
+    data["path"]["clear_aperture_radius_m"] = 0.055
+    data["plant"] = {"model": "stated"}
+    job = parse_job(data, "short.toml", tmp_path)
+    setup = job.figuring
+    assert setup is not None
+    path = build_tool_path(job.path, job.workpiece)
+    n = int(np.ceil(path.length / 5e-4)) + 1
+    uv = path.planar.evaluate(path.planar_arc_length(np.linspace(0.0, path.length, n)))[0]
+    reach = compute_path_region(setup.surface, uv, setup.pitch_m)
+    tau_min, tau_max = compute_dwell_bounds(
+        setup.pitch_m, job.planner.feed_min_m_s, job.planner.feed_max_m_s
+    )
+    whole = solve_dwell(
+        setup.surface,
+        setup.tif,
+        force_N=setup.force_N,
+        min_dwell_s_per_m2=tau_min,
+        max_dwell_s_per_m2=tau_max,
+    )
+    h = setup.surface.step_m
+    outside = float(np.sum(whole.dwell_s_per_m2[~reach]) * h * h)
+    assert outside > 0.05 * whole.process_time_s  # the unrestricted map asks it out there
+    result = run_job(job, None)
+    figuring = result.report.figuring
+    assert figuring is not None
+    first = figuring.delivered_dwell.first_pass
+    assert first.uncovered_time_s < 0.01 * outside
+    assert result.report.checks.force_within_limit

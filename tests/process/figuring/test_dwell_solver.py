@@ -256,6 +256,74 @@ def test_the_solver_reaches_lsq_linears_optimum(seed: int, max_dwell: float | No
         assert ours <= optimum * (1 + BOUND_BINDING_RTOL)
 
 
+@pytest.mark.parametrize("seed", range(5))
+def test_a_restricted_region_gets_all_the_dwell_and_its_optimum(seed: int) -> None:
+    """The dwell only where the path reaches (a disc short of the aperture + TIF radius, cut
+    by a random half-plane): none outside, and lsq_linear's optimum on the same region."""
+    surface = _coarse_surface(seed)
+    rng = np.random.default_rng(seed)
+    u, v = np.meshgrid(surface.u_m, surface.v_m, indexing="ij")
+    full = build_dwell_problem(surface, TIF_COARSE, force_N=FORCE).region
+    reach = float(np.max(np.hypot(u, v)[full]))
+    angle = rng.uniform(0, 2 * np.pi)
+    allowed = (np.hypot(u, v) <= rng.uniform(0.75, 0.9) * reach) & (
+        u * np.cos(angle) + v * np.sin(angle) <= rng.uniform(0.3, 0.6) * reach
+    )
+    tau_min = 4000.0
+    solution = solve_dwell(
+        surface,
+        TIF_COARSE,
+        force_N=FORCE,
+        min_dwell_s_per_m2=tau_min,
+        dwell_time_tolerance=0.0,
+        region=allowed,
+    )
+    assert np.array_equal(solution.region, allowed & full)
+    assert np.all(solution.dwell_s_per_m2[~allowed] == 0.0)
+    assert np.all(solution.dwell_s_per_m2[allowed] >= tau_min)
+    setup = build_dwell_problem(surface, TIF_COARSE, force_N=FORCE, region=allowed)
+    assert setup.restricted
+    matrix, target = setup.problem.build_explicit_system()
+    n_x = matrix.shape[1] - 1
+    result = lsq_linear(
+        matrix,
+        target,
+        bounds=(np.append(np.full(n_x, tau_min / setup.tau_scale), -np.inf), np.inf),
+        lsq_solver="lsmr",
+        lsmr_tol="auto",
+        max_iter=500,
+    )
+    assert result.status > 0
+    optimum = 0.5 * float(np.sum((matrix @ result.x - target) ** 2))
+    x = np.zeros(setup.problem.shape, np.float32)
+    x[: u.shape[0], : u.shape[1]] = solution.dwell_s_per_m2 / setup.tau_scale
+    ours = setup.problem.value_gradient(x)[0]
+    assert ours <= optimum * (1 + BOUND_BINDING_RTOL)
+    # The restricted solve still removes most of the error inside the aperture.
+    assert solution.residual_rms_m < 0.5 * solution.initial_rms_m
+
+
+def test_a_region_of_another_shape_or_out_of_reach_is_refused() -> None:
+    surface = _coarse_surface(0)
+    shape = surface.error_m.shape
+    with pytest.raises(DwellError, match="shape"):
+        solve_dwell(
+            surface,
+            TIF_COARSE,
+            force_N=FORCE,
+            min_dwell_s_per_m2=1.0,
+            region=np.ones((shape[0] - 1, shape[1]), bool),
+        )
+    with pytest.raises(DwellError, match="no node"):
+        solve_dwell(
+            surface,
+            TIF_COARSE,
+            force_N=FORCE,
+            min_dwell_s_per_m2=1.0,
+            region=np.zeros(shape, bool),
+        )
+
+
 def test_the_dwell_time_trim_keeps_the_residual_within_its_tolerance() -> None:
     surface = _coarse_surface(2)
     exact, trimmed = (
