@@ -173,14 +173,52 @@ def _path_length_m(job: Any) -> float | None:
         return None
 
 
+FIGURING_FLOOR_PERCENTILE = 1.0
+"""The figuring estimate's floor: the error's value at this percentile over the aperture."""
+
+
+def _figuring_duration_s(job: Any, length_m: float) -> float | None:
+    """Least polishing time of a figuring job [s] (None: not one), before its dwell is solved.
+
+    The feed follows the dwell map, not planner.feed_m_s, so two bounds stand in: the path at
+    planner.feed_max_m_s, and the removal's volume. The dwell map removes the error down to
+    its lowest point plus a uniform extra; the tool removes F V per second (V: the TIF's
+    volume rate per newton), part of it outside the aperture. So T >= the integral over the
+    aperture of (z - z_floor) / (F V), with z_floor the error's 1st percentile (the solver's
+    smoothing may leave the deepest pits; 4D example: 4 753 s, the map asks 6 978 s).
+    """
+    setup = getattr(job, "figuring", None)
+    if setup is None:
+        return None
+    import numpy as np
+
+    surface = setup.surface
+    z = surface.error_m[surface.aperture]
+    floor = float(np.percentile(z, FIGURING_FLOOR_PERCENTILE))
+    volume = float(np.sum(z - floor)) * surface.step_m**2
+    rate = setup.force_N * setup.tif.volume_rate_m3_per_s_per_N
+    return max(length_m / job.planner.feed_max_m_s, volume / rate)
+
+
 def estimate_job(job: Any) -> ResourceEstimate:
     """Samples, grid cells, memory and output size of `polishplan run` on `job`."""
     length = _path_length_m(job) or 0.0
     limits = job.planner
     rests = getattr(job.path, "passes", 1) if getattr(job.path, "rest_between_passes", 0) else 0
     rest_s = 2.0 * rests  # a stop and a start per rest point, at least
-    duration = length / limits.feed_m_s + TRANSFER_S + rest_s
+    figuring_s = _figuring_duration_s(job, length)
+    polish_s = length / limits.feed_m_s if figuring_s is None else figuring_s
+    duration = polish_s + TRANSFER_S + rest_s
     samples = math.ceil(duration * limits.servo_rate_hz)
+    rate_text = f"x planner.servo_rate_hz = {limits.servo_rate_hz:g} Hz"
+    sample_text = (
+        f"{samples:,} servo samples (path {length:.4g} m / planner.feed_m_s = "
+        f"{limits.feed_m_s:g} m/s, {rate_text}; path.laps, path.passes)"
+        if figuring_s is None
+        else f"{samples:,} servo samples (at least {polish_s:.4g} s of figuring dwell: the "
+        "measured error's volume over the aperture / the TIF's volume rate at the contact "
+        f"force, or the path at planner.feed_max_m_s; {rate_text})"
+    )
     half = job.workpiece.aperture_radius_m + job.tool.pad_radius_m + job.tool.eccentricity_m
     cells = math.ceil(2.0 * half / job.preston.grid_step_m + 1.0) ** 2
     table = length / TABLE_STEP_M
@@ -207,9 +245,7 @@ def estimate_job(job: Any) -> ResourceEstimate:
         ),
         largest_file_bytes=int(samples * LARGEST_FILE_PER_SAMPLE_B),
         drivers=(
-            f"{samples:,} servo samples (path {length:.4g} m / planner.feed_m_s = "
-            f"{limits.feed_m_s:g} m/s, x planner.servo_rate_hz = {limits.servo_rate_hz:g} Hz; "
-            "path.laps, path.passes), "
+            sample_text + ", "
             f"{cells:,} removal grid cells (workpiece size / preston.grid_step_m = "
             f"{job.preston.grid_step_m:g} m)"
             + (f", {faces:,} mesh triangles (workpiece.mesh_file)" if faces else "")

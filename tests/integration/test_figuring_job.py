@@ -253,3 +253,50 @@ def test_a_raster_short_of_the_dwell_region_gets_the_dwell_inside_its_reach(
     first = figuring.delivered_dwell.first_pass
     assert first.uncovered_time_s < 0.01 * outside
     assert result.report.checks.force_within_limit
+
+
+def _asked_dwell_s(job) -> float:
+    from process.figuring.dwell_solver import compute_dwell_bounds, solve_dwell
+
+    setup = job.figuring
+    tau_min, tau_max = compute_dwell_bounds(
+        setup.pitch_m, job.planner.feed_min_m_s, job.planner.feed_max_m_s
+    )
+    return solve_dwell(
+        setup.surface,
+        setup.tif,
+        force_N=setup.force_N,
+        min_dwell_s_per_m2=tau_min,
+        max_dwell_s_per_m2=tau_max,
+        cutoff_fraction=setup.table.smoothing_cutoff_fraction,
+    ).process_time_s
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_the_memory_estimate_of_a_figuring_job_is_below_its_dwell(
+    tmp_path: Path, seed: int
+) -> None:
+    # A lower bound (the budget check refuses only what is certainly too big), weak when the
+    # TIF is as large as the aperture (most removal lands outside it: here 0.1-0.2 x).
+    from process.resources import TRANSFER_S, estimate_job
+
+    _write_map(tmp_path, seed)
+    data = _job_data(f"map_{seed}.npy")
+    data["preston"]["coefficient_m2_per_N"] = 5e-14  # hours of dwell
+    job = parse_job(data, "estimate.toml", tmp_path)
+    polish_s = estimate_job(job).samples / job.planner.servo_rate_hz - TRANSFER_S
+    length = job.path.build_planar(job.workpiece).length
+    assert length / job.planner.feed_max_m_s <= polish_s <= _asked_dwell_s(job)
+
+
+def test_the_memory_estimate_of_the_example_figuring_job_follows_its_dwell() -> None:
+    # Not length / planner.feed_m_s (20 min against the 1.9 h the map asks): the feed follows
+    # the dwell map. Below the dwell asked, and within a factor 2 of it.
+    from process.resources import TRANSFER_S, estimate_job
+
+    job = load_job(ROOT / "examples" / "figuring_plate.toml")
+    polish_s = estimate_job(job).samples / job.planner.servo_rate_hz - TRANSFER_S
+    asked = _asked_dwell_s(job)  # the whole disc: 8 359 s (6 978 s in the raster's reach)
+    length = job.path.build_planar(job.workpiece).length
+    assert polish_s > 2.0 * length / job.planner.feed_m_s
+    assert 0.5 * asked <= polish_s <= asked
