@@ -26,6 +26,7 @@ from typing import NamedTuple
 
 import numpy as np
 import scipy.fft
+from numba import njit
 from numpy.typing import NDArray
 
 __all__ = [
@@ -169,29 +170,37 @@ def deposit_bilinear(uv_m: FloatArray, weight: FloatArray, axis_m: FloatArray) -
     """Sum each sample's weight onto the four grid nodes around it, bilinearly.
 
     The grid is axis_m x axis_m (axis 0 = u, equally spaced); samples outside it, or of
-    weight <= 0, are dropped.
+    weight <= 0, are dropped. One pass per corner (all samples' first corners, then their
+    second, ...), the order of one np.bincount over the four corners' concatenation, so the
+    sums are the same to the last bit, without its ~170 B per sample of temporaries (1.2 GB
+    on a 2 h job).
     """
     step = float(axis_m[1] - axis_m[0])
-    size = axis_m.size
-    gx = (np.asarray(uv_m)[:, 0] - axis_m[0]) / step
-    gy = (np.asarray(uv_m)[:, 1] - axis_m[0]) / step
-    keep = (gx >= 0) & (gy >= 0) & (gx < size - 1) & (gy < size - 1) & (weight > 0)
-    gx, gy, weight = gx[keep], gy[keep], weight[keep]
-    i, j = np.floor(gx).astype(np.intp), np.floor(gy).astype(np.intp)
-    fx, fy = gx - i, gy - j
-    node = i * size + j
-    # One bincount over the four corners in turn: each node sums its contributions in the
-    # same order as four np.add.at passes would (identical to the last bit), ~5x faster.
-    nodes = np.concatenate((node, node + size, node + 1, node + size + 1))
-    weights = np.concatenate(
-        (
-            weight * ((1 - fx) * (1 - fy)),
-            weight * (fx * (1 - fy)),
-            weight * ((1 - fx) * fy),
-            weight * (fx * fy),
-        )
-    )
-    grid = np.bincount(nodes, weights, minlength=size * size).astype(np.float64, copy=False)
+    uv = np.asarray(uv_m, dtype=np.float64)
+    w = np.asarray(weight, dtype=np.float64)
+    return _deposit_bilinear(uv, w, float(axis_m[0]), step, int(axis_m.size))
+
+
+@njit(cache=True, nogil=True)
+def _deposit_bilinear(uv, weight, origin, step, size):  # pragma: no cover - numba
+    grid = np.zeros(size * size)
+    for corner in range(4):
+        for k in range(uv.shape[0]):
+            gx = (uv[k, 0] - origin) / step
+            gy = (uv[k, 1] - origin) / step
+            if not (gx >= 0 and gy >= 0 and gx < size - 1 and gy < size - 1 and weight[k] > 0):
+                continue
+            i, j = np.intp(math.floor(gx)), np.intp(math.floor(gy))
+            fx, fy = gx - i, gy - j
+            node = i * size + j
+            if corner == 0:
+                grid[node] += weight[k] * ((1 - fx) * (1 - fy))
+            elif corner == 1:
+                grid[node + size] += weight[k] * (fx * (1 - fy))
+            elif corner == 2:
+                grid[node + 1] += weight[k] * ((1 - fx) * fy)
+            else:
+                grid[node + size + 1] += weight[k] * (fx * fy)
     return grid.reshape(size, size)
 
 

@@ -137,3 +137,29 @@ def test_the_tif_is_computed_once_per_head_and_step_and_read_only() -> None:
     assert not kernel.flags.writeable and not axis.flags.writeable
     other = PlanetaryHead.from_rpm(0.02, 60.0, 310.0, 0.01)
     assert compute_tif_grid(other, STEP)[0] is not kernel
+
+
+def _bincount_deposit(uv_m, weight, axis_m):
+    """The former numpy deposit: one np.bincount over the four corners' concatenation."""
+    step, size = float(axis_m[1] - axis_m[0]), axis_m.size
+    gx = (uv_m[:, 0] - axis_m[0]) / step
+    gy = (uv_m[:, 1] - axis_m[0]) / step
+    keep = (gx >= 0) & (gy >= 0) & (gx < size - 1) & (gy < size - 1) & (weight > 0)
+    gx, gy, weight = gx[keep], gy[keep], weight[keep]
+    i, j = np.floor(gx).astype(np.intp), np.floor(gy).astype(np.intp)
+    fx, fy = gx - i, gy - j
+    node = i * size + j
+    nodes = np.concatenate((node, node + size, node + 1, node + size + 1))
+    corners = (1 - fx) * (1 - fy), fx * (1 - fy), (1 - fx) * fy, fx * fy
+    weights = np.concatenate([weight * c for c in corners])
+    return np.bincount(nodes, weights, minlength=size * size).reshape(size, size)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_the_deposit_sums_in_the_bincounts_order_to_the_last_bit(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    axis = (np.arange(101) - 50) * 2e-3
+    uv = rng.uniform(-0.12, 0.12, (50_000, 2))  # some outside the grid
+    uv[::97] = np.nan
+    weight = rng.uniform(-1.0, 10.0, uv.shape[0])  # some <= 0: dropped
+    assert np.array_equal(deposit_bilinear(uv, weight, axis), _bincount_deposit(uv, weight, axis))
