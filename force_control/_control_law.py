@@ -107,8 +107,9 @@ def controller_step(
         imp.hold_reference(si, y_safe, target)
     u = inner.inner_loop_command(pl, sl, y_safe, y, f)
     u = sup.supervise_valve(ps, ss, u, f_d, sl[inner.S_X2], sl[inner.S_X3])
+    sent, u = inner.valve_command(pl, sl, u, y)
     inner.observer_update(pl, sl, u, y, f)
-    return u
+    return sent
 
 
 @njit(cache=False, inline=True)

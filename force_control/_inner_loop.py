@@ -8,13 +8,23 @@ term of M s^3 + 3 p M s^2 + (3 p^2 M + k_e) s + p^3 M, which stays Hurwitz for e
 a gain scheduled on k_e_hat turns K_v negative (and the loop unstable) once the estimate is
 stiffer than 3 p^2 M - c, which is what issue 10 measured.
 The observer estimates (y, y', F_p) from the measured position and the measured force.
+
+Valve compensation (`valve_command`, when the cylinder's flow characteristic is known): the
+loop is designed on F_p' = g U; the real valve's g depends on the sense of the flow and on the
+chamber pressure (Eq. 3: the exhaust to the atmosphere at 10 N is 0.3 times the choked fill,
+at 2 N 0.13) and on the chamber volume. The command is scaled by g / g(U, P_a, y), P_a from
+the observer's pressure force, so that the design's g holds both ways; the factor is at most
+`MAX_VALVE_FACTOR` (near the atmosphere the exhaust has nothing left to give).
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from force_control._jit import njit
+from force_control.pneumatic_plant import ValveFlow
 
 P_MASS = 0
 P_DAMPING = 1
@@ -27,7 +37,20 @@ P_AO = 7  # observer A (3x3, row-major), then B (3x2: u, F), then L (3)
 P_BO = 16
 P_LO = 22
 P_STROKE = 25  # end stops at 0 and here [m]
-N_PARAMS = 26
+P_COMPENSATE = 26  # 1: scale the command by the valve's flow characteristic
+P_SUPPLY = 27  # [Pa]
+P_ATMOSPHERE = 28  # [Pa]
+P_AREA = 29  # A_a [m^2]
+P_DEAD_VOLUME = 30  # [m^3]
+P_KAPPA = 31  # heat capacity ratio
+P_CRITICAL = 32  # critical pressure ratio
+P_CHOKED = 33  # flow function, choked (per unit area, upstream pressure, sqrt(R T))
+P_SUBSONIC = 34  # its subsonic coefficient
+P_FILL_REFERENCE = 35  # fill flow per unit area / volume at the operating point
+N_PARAMS = 36
+
+MAX_VALVE_FACTOR = 8.0
+"""The valve compensation scales a command by at most this."""
 
 S_X1 = 0  # observed piston position [m], velocity [m/s], pressure force [N]
 S_X2 = 1
@@ -49,6 +72,7 @@ def build_inner_loop_parameters(
     observer_b: np.ndarray,
     observer_gain: np.ndarray,
     stroke_m: float,
+    valve_flow: ValveFlow | None = None,
 ) -> np.ndarray:
     """The parameter vector of `inner_loop_step` (see the module docstring for the gains)."""
     m, f, c, g, p = (
@@ -68,7 +92,34 @@ def build_inner_loop_parameters(
     out[P_BO : P_BO + 6] = observer_b.ravel()
     out[P_LO : P_LO + 3] = observer_gain
     out[P_STROKE] = stroke_m
+    if valve_flow is not None:
+        v, k = valve_flow, valve_flow.heat_capacity_ratio
+        out[P_COMPENSATE] = 1.0
+        out[P_SUPPLY], out[P_ATMOSPHERE] = v.supply_pressure_Pa, v.atmosphere_Pa
+        out[P_AREA], out[P_DEAD_VOLUME], out[P_KAPPA] = v.piston_area_m2, v.dead_volume_m3, k
+        out[P_CRITICAL] = (2.0 / (k + 1.0)) ** (k / (k - 1.0))
+        out[P_CHOKED] = math.sqrt(k * (2.0 / (k + 1.0)) ** ((k + 1.0) / (k - 1.0)))
+        out[P_SUBSONIC] = math.sqrt(2.0 * k / (k - 1.0))
+        volume = v.dead_volume_m3 + v.piston_area_m2 * v.operating_position_m
+        fill = _flow(out, v.supply_pressure_Pa, v.operating_pressure_Pa)
+        out[P_FILL_REFERENCE] = fill / volume
     return out
+
+
+@njit(inline=True)
+def _flow(p: np.ndarray, upstream: float, downstream: float) -> float:
+    """Mass flow through a unit area from `upstream` to `downstream` [Pa] (Eq. 3, per sqrt(RT))."""
+    if upstream <= downstream:
+        return 0.0
+    ratio = downstream / upstream
+    if ratio <= p[P_CRITICAL]:
+        return upstream * p[P_CHOKED]
+    k = p[P_KAPPA]
+    return (
+        upstream
+        * p[P_SUBSONIC]
+        * math.sqrt(max(ratio ** (2.0 / k) - ratio ** ((k + 1.0) / k), 0.0))
+    )
 
 
 @njit(inline=True)
@@ -85,6 +136,28 @@ def inner_loop_command(p: np.ndarray, s: np.ndarray, y_r: float, y: float, f: fl
     acceleration = (x3 - p[P_DAMPING] * x2 - f) / p[P_MASS]
     u = p[P_K_P] * (y_r - y) - p[P_K_V] * x2 - p[P_K_A] * acceleration
     return min(max(u, -p[P_U_LIMIT]), p[P_U_LIMIT])
+
+
+@njit(inline=True)
+def valve_command(p: np.ndarray, s: np.ndarray, u: float, y: float) -> tuple[float, float]:
+    """The design's command u [V] -> (volts sent to the valve, the design command they give).
+
+    Without a flow characteristic both are u. With one, u is scaled by g / g(sense, P_a, y)
+    (module docstring) and clipped to the valve's range; the second value is what the sent
+    volts give in the design's terms, for the observer.
+    """
+    if p[P_COMPENSATE] < 0.5 or u == 0.0:
+        return u, u
+    chamber = p[P_ATMOSPHERE] + max(s[S_X3], 0.0) / p[P_AREA]
+    if u > 0.0:
+        flow = _flow(p, p[P_SUPPLY], chamber)
+    else:
+        flow = _flow(p, chamber, p[P_ATMOSPHERE])
+    volume = p[P_DEAD_VOLUME] + p[P_AREA] * min(max(y, 0.0), p[P_STROKE])
+    gain = flow / volume / p[P_FILL_REFERENCE]  # g(sense, P_a, y) / g
+    factor = MAX_VALVE_FACTOR if gain * MAX_VALVE_FACTOR <= 1.0 else 1.0 / gain
+    sent = min(max(u * factor, -p[P_U_LIMIT]), p[P_U_LIMIT])
+    return sent, sent / factor
 
 
 @njit(inline=True)

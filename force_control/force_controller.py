@@ -167,6 +167,7 @@ class ControllerConfig:
             observer_b=bd,
             observer_gain=gain,
             stroke_m=self.stroke_m,
+            valve_flow=model.valve_flow,
         )
         vectors = (front, impedance, estimator, supervisor, inner)
         if not all(np.all(np.isfinite(v)) for v in vectors):

@@ -34,6 +34,7 @@ from force_control.pneumatic_plant import (
     STATED_MODEL_COEFFICIENTS,
     LinearPlant,
     PneumaticParams,
+    ValveFlow,
 )
 from robot_description.schema import check_fields, param
 
@@ -292,6 +293,15 @@ def linearize(params: NonlinearPlantParams, position_m: float, pressure_Pa: floa
         * p.temperature_K
         / volume
         * dq_du,
+        valve_flow=ValveFlow(
+            supply_pressure_Pa=p.supply_pressure_Pa,
+            atmosphere_Pa=ATMOSPHERE_PA,
+            piston_area_m2=p.piston_area_m2,
+            dead_volume_m3=params.dead_volume_m3,
+            heat_capacity_ratio=k,
+            operating_pressure_Pa=pressure_Pa,
+            operating_position_m=position_m,
+        ),
     )
 
 

@@ -35,6 +35,7 @@ from robot_description.schema import check_fields, param
 __all__ = [
     "STATED_MODEL_COEFFICIENTS",
     "LinearPlant",
+    "ValveFlow",
     "ModelComparison",
     "PneumaticParams",
     "build_stated_model",
@@ -122,6 +123,35 @@ class ModelComparison(NamedTuple):
 
 
 @dataclass(frozen=True, kw_only=True)
+class ValveFlow:
+    """The valve's flow characteristic, for a controller that compensates it (the nonlinear model).
+
+    The linear model's g holds for small openings towards the supply at the operating point;
+    the real valve fills and exhausts through the same port with mass flows that depend on the
+    chamber pressure (Eq. 3): at 10 N the exhaust to the atmosphere is about 0.3 times the
+    choked fill, at 2 N 0.13. A controller that knows this scales its command so that g holds
+    both ways (see `_inner_loop.valve_command`).
+
+    Attributes:
+        supply_pressure_Pa: P_s (absolute) [Pa].
+        atmosphere_Pa: Exhaust pressure [Pa].
+        piston_area_m2: A_a [m^2].
+        dead_volume_m3: V_0 of V_a = V_0 + A_a y [m^3].
+        heat_capacity_ratio: k [-].
+        operating_pressure_Pa: P_a at which g was calibrated [Pa].
+        operating_position_m: y at which g was calibrated [m].
+    """
+
+    supply_pressure_Pa: float
+    atmosphere_Pa: float
+    piston_area_m2: float
+    dead_volume_m3: float
+    heat_capacity_ratio: float
+    operating_pressure_Pa: float
+    operating_position_m: float
+
+
+@dataclass(frozen=True, kw_only=True)
 class LinearPlant:
     """Y(s)/U(s) = g / (s (M s^2 + f s + c)), states x = (y [m], y' [m/s], F_p [N]).
 
@@ -131,6 +161,8 @@ class LinearPlant:
         stiffness_N_per_m: Pneumatic stiffness c [N/m].
         force_rate_gain_N_per_V_s: g, rate of pressure force per valve volt [N/(V s)].
         leak_rate_1_per_s: lambda in F_p' = g U - lambda F_p - c y' (0 with a closed spool) [1/s].
+        valve_flow: The valve's flow characteristic, when known (a linearised nonlinear model):
+            the controller then compensates it; None: the valve is linear, as modelled.
     """
 
     mass_kg: float
@@ -138,6 +170,7 @@ class LinearPlant:
     stiffness_N_per_m: float
     force_rate_gain_N_per_V_s: float
     leak_rate_1_per_s: float = 0.0
+    valve_flow: ValveFlow | None = None
 
     def __post_init__(self) -> None:
         _check_positive(
