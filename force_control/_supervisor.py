@@ -65,7 +65,12 @@ P_EXPECTED = 20  # where the first contact is expected (-1: unknown) [m]
 P_CLEARANCE = 21  # the approach speed holds from this far above it [m]
 P_FREE_SPEED = 22  # the reference's speed above that [m/s]
 P_BACK_OFF = 14  # "do not press": reference this far above the piston while touching [m]
-N_PARAMS = 23
+P_TOUCH_N = 23  # out of contact, a mean force above this says the pad still touches [N]
+P_TOUCH_ALPHA = 24  # that mean's low-pass coefficient per sample
+N_PARAMS = 25
+
+TOUCH_TIME_S = 0.05
+"""Time constant of the mean force out of contact; it counts from twice this after the loss."""
 
 S_CONTACT = 0  # 1 in contact
 S_EVER = 1  # 1 after the first contact
@@ -77,7 +82,8 @@ S_Y_R = 6  # last reference sent [m]
 S_K_SECANT = 7  # measured secant stiffness [N/m]
 S_SECANT_SET = 8  # 1 once measured in the present contact
 S_CAPPED = 9  # 1 when the last valve command was cut by the force cap
-N_STATE = 10
+S_F_MEAN = 10  # mean force since the contact was lost [N]
+N_STATE = 11
 
 
 def build_supervisor_parameters(
@@ -114,6 +120,8 @@ def build_supervisor_parameters(
     p[P_CHAMBER] = model.stiffness_N_per_m
     p[P_BACK_OFF] = sup.back_off_m
     p[P_CONTACT_SPEED] = sup.contact_speed_m_s
+    p[P_TOUCH_N] = sup.touch_N
+    p[P_TOUCH_ALPHA] = -np.expm1(-dt_s / TOUCH_TIME_S)
     return p
 
 
@@ -155,6 +163,9 @@ def observe_contact(p: np.ndarray, s: np.ndarray, f: float, y: float) -> bool:
                 s[S_SECANT_SET] = 1.0
             s[S_Y_ONSET], s[S_F_ONSET] = y, f
     elif s[S_T_LOST] >= 0.0:
+        if s[S_CONTACT] > 0.5:
+            s[S_F_MEAN] = 0.0  # the mean counts from the loss
+        s[S_F_MEAN] += p[P_TOUCH_ALPHA] * (f - s[S_F_MEAN])
         s[S_T_LOST] += p[P_DT]
     s[S_CONTACT] = 1.0 if contact else 0.0
     return onset
@@ -184,7 +195,8 @@ def supervise_reference(
             speed = max(speed, p[P_FREE_SPEED])  # far above where the surface is expected
         top = min(previous + speed * p[P_DT], max(y + p[P_LEAD], previous))
         if s[S_EVER] > 0.5:
-            if s[S_T_LOST] < p[P_SEARCH_DELAY]:
+            touching = s[S_F_MEAN] > p[P_TOUCH_N] and s[S_T_LOST] > 2.0 * TOUCH_TIME_S
+            if s[S_T_LOST] < p[P_SEARCH_DELAY] and not touching:
                 # Hold where the contact was lost, creeping only as deep as the stiffest
                 # surface of the range can take within the impact margin.
                 top = min(top, s[S_Y_LAST] + p[P_HOLD_CREEP])

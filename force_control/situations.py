@@ -22,6 +22,7 @@ import numpy as np
 
 from force_control.scenario import ForceScenario, parse_scenario
 from force_control.simulation import ForceTrace
+from force_control.supervisor import SupervisorParams
 
 __all__ = [
     "Case",
@@ -222,8 +223,9 @@ def _lift_off_cases() -> list[Case]:
             for depth in (0.0, 0.002):
                 f_d = 10.0
                 end = 2.0 + length
-                # A deeper surface is searched for once the supervisor's hold (3 s) is over.
-                table = _base(max(end, 5.0) + 4.0 if depth else end + 3.0, k_e, f_d)
+                # A deeper surface is searched for once the supervisor's hold is over.
+                searched = 2.0 + SupervisorParams().search_delay_s
+                table = _base(max(end, searched) + 4.0 if depth else end + 3.0, k_e, f_d)
                 y0 = 0.002
                 table["environment"].update(
                     position_times_s=[0.0, 2.0, 2.0, end, end],

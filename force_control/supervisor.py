@@ -39,13 +39,18 @@ class SupervisorParams:
     lead_m: Out of contact the reference is at most this far ahead of the piston [m].
     search_delay_s: After a loss of contact, hold at the last position in contact (creeping
         at most impact_margin_N / max_stiffness_N_per_m deeper) this long before searching
-        deeper: the surface is most likely where it was, and a surface that comes back
-        under a tool that went on searching meets it deep, faster than anything can move [s].
+        deeper: a surface that comes back where it was under a tool that went on searching
+        meets it deep, faster than anything can move (10 s: the longest lift-off issue 10
+        asks for; a tool 20 mm deep meets a 1e5 N/m surface with 2000 N). While the mean
+        force since the loss stays above `touch_N` the pad still touches (a softer surface,
+        not a lift-off) and the search starts at once [s].
     search_extension_m: The search extends at most this far beyond the last position in
         contact; None: to the end of the stroke [m].
     force_rate_bound_1_per_s: lambda of F_p' <= lambda (F_cap - F_p) [1/s].
     guard_N: F_cap = force_limit_N - guard_N: the pressure force is held under it, so that
         the noise and the friction about it stay under the limit [N].
+    touch_N: Out of contact, a mean force (50 ms time constant, from 0.1 s after the loss)
+        above this means the pad still touches a surface [N].
     contact_speed_m_s: In contact the reference deepens at most this fast, and retreats at
         most four times as fast (a soft surface needs centimetres; the position loop takes
         them as a ramp, not as a step) [m/s].
@@ -61,12 +66,13 @@ class SupervisorParams:
     min_stiffness_N_per_m: float = param(200.0, "N/m", gt=0.0, le=1e9)
     max_stiffness_N_per_m: float = param(3.0e5, "N/m", gt=0.0, le=1e9)
     lead_m: float = param(1.0e-3, "m", gt=0.0, le=0.1)
-    search_delay_s: float = param(3.0, "s", ge=0.0, le=3600.0)
+    search_delay_s: float = param(10.0, "s", ge=0.0, le=3600.0)
     search_extension_m: float | None = param(None, "m", ge=0.0, le=1.0)
     force_rate_bound_1_per_s: float = param(100.0, "1/s", gt=0.0, le=1e4)
     guard_N: float = param(1.0, "N", ge=0.0, le=1e3)
     back_off_m: float = param(0.5e-3, "m", gt=0.0, le=0.1)
     contact_speed_m_s: float = param(0.05, "m/s", gt=0.0, le=10.0)
+    touch_N: float = param(0.15, "N", gt=0.0, le=1e3)
 
     def __post_init__(self) -> None:
         check_fields(self, ScenarioError)
