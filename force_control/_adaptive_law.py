@@ -40,7 +40,10 @@ P_INTEGRAL_W = 9  # bandwidth of the force-error integral [rad/s]
 P_TRUST_W = 10  # rate of that pull [rad/s]
 P_VELOCITY_W = 11  # the surface-velocity state's bandwidth [rad/s]
 P_V_MAX = 12  # |v_s| bound [m/s]
-N_PARAMS = 13
+P_LOOP_NUM = 13  # the inner loop's slow pole in contact: p^3 M / (3 p^2 M - k_0 + k) [rad/s]
+P_LOOP_DEN = 14  # ... its numerator p^3 M [N/(m s)] and 3 p^2 M - k_0 [N/m]
+P_LOOP_SHARE = 15  # w_i is at most this share of that pole
+N_PARAMS = 16
 
 S_K_HAT = 0
 S_KY_HAT = 1  # k_e_hat (y_e_hat - y_0)
@@ -143,6 +146,8 @@ def adaptive_step(
         # Type-2 loop: the base moves at the surface's velocity v_s (integrated from the force
         # error) plus w_i times the normalised error, plus the setpoint's own change.
         w, dt = p[P_INTEGRAL_W], p[P_DT]
+        if p[P_LOOP_SHARE] > 0.0:
+            w = min(w, p[P_LOOP_SHARE] * p[P_LOOP_NUM] / (p[P_LOOP_DEN] + k_measured))
         v_s = s[S_V_S] + dt * p[P_VELOCITY_W] * w * e / k_measured
         s[S_V_S] = min(max(v_s, -p[P_V_MAX]), p[P_V_MAX])
         base = s[S_Y_I] + dt * s[S_V_S] + (w * dt * e + f_d - s[S_F_PREVIOUS]) / k_measured

@@ -42,6 +42,10 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 
+LOOP_SHARE = 0.25
+"""With Coulomb friction in the model, the force integral w_i is at most this share of the inner
+loop's slow pole in contact, p^3 M / (3 p^2 M - k_0 + k_s): faster, it hunts against the friction
+(a +-0.5 N, 6 Hz cycle at 1e5 N/m with 1 N of friction; 0.2 N at this share)."""
 SETPOINT_JUMP_RATE_N_PER_S = 200.0
 """A setpoint that changes faster than this is a step and is shaped; slower, fed forward."""
 
@@ -120,6 +124,10 @@ class ControllerConfig:
         )
         a = adaptive if adaptive is not None else AdaptiveParams()
         estimator = build_adaptive_parameters(dt, a, imp)
+        pole, mass = loop.pole_rad_s, model.mass_kg
+        estimator[law.ada.P_LOOP_NUM] = pole**3 * mass
+        estimator[law.ada.P_LOOP_DEN] = 3.0 * pole**2 * mass - loop.design_stiffness_N_per_m
+        estimator[law.ada.P_LOOP_SHARE] = LOOP_SHARE if model.coulomb_friction_N > 0.0 else 0.0
         supervisor = build_supervisor_parameters(
             dt,
             sup,

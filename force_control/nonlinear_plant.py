@@ -302,6 +302,7 @@ def linearize(params: NonlinearPlantParams, position_m: float, pressure_Pa: floa
             operating_pressure_Pa=pressure_Pa,
             operating_position_m=position_m,
         ),
+        coulomb_friction_N=params.coulomb_friction_N,
     )
 
 

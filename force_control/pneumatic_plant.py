@@ -163,6 +163,8 @@ class LinearPlant:
         leak_rate_1_per_s: lambda in F_p' = g U - lambda F_p - c y' (0 with a closed spool) [1/s].
         valve_flow: The valve's flow characteristic, when known (a linearised nonlinear model):
             the controller then compensates it; None: the valve is linear, as modelled.
+        coulomb_friction_N: The cylinder's Coulomb friction, when known: the controller's
+            force integral then stays slower than its inner loop (see `_adaptive_law`) [N].
     """
 
     mass_kg: float
@@ -171,6 +173,7 @@ class LinearPlant:
     force_rate_gain_N_per_V_s: float
     leak_rate_1_per_s: float = 0.0
     valve_flow: ValveFlow | None = None
+    coulomb_friction_N: float = 0.0
 
     def __post_init__(self) -> None:
         _check_positive(
