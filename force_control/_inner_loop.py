@@ -49,8 +49,9 @@ P_SUBSONIC = 34  # its subsonic coefficient
 P_FILL_REFERENCE = 35  # fill flow per unit area / volume at the operating point
 N_PARAMS = 36
 
-MAX_VALVE_FACTOR = 8.0
-"""The valve compensation scales a command by at most this."""
+MAX_VALVE_FACTOR = 20.0
+"""The valve compensation scales a command by at most this (near the atmosphere the exhaust
+fades: at 8 the residual pressure crept the held piston 50 µm deeper in 10 s)."""
 
 S_X1 = 0  # observed piston position [m], velocity [m/s], pressure force [N]
 S_X2 = 1
