@@ -42,10 +42,11 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 
-LOOP_SHARE = 0.25
+LOOP_SHARE = 0.3
 """With Coulomb friction in the model, the force integral w_i is at most this share of the inner
 loop's slow pole in contact, p^3 M / (3 p^2 M - k_0 + k_s): faster, it hunts against the friction
-(a +-0.5 N, 6 Hz cycle at 1e5 N/m with 1 N of friction; 0.2 N at this share)."""
+(a +-0.5 N, 6 Hz cycle at 1e5 N/m with 1 N of friction). 0.25 met 3 more situations on the
+nonlinear cylinder, 0.3 kept the board/aluminium job closer (1.77 / 2.75 N against 2.8 / 5.4 N)."""
 SETPOINT_JUMP_RATE_N_PER_S = 200.0
 """A setpoint that changes faster than this is a step and is shaped; slower, fed forward."""
 
