@@ -4,7 +4,10 @@
 run (`polishplan run --out OUT_DIR`) as JSON; the stored one is
 `tests/integration/data/default_run_reference.json`, taken before the schema refactoring and
 retaken from branch h10-force's own run when its force loop (supervisor, nonlinear cylinder by
-default) was merged: the merged branch's report and CSV files equalled h10-force's exactly.
+default) was merged: the merged branch's report and CSV files equalled h10-force's exactly;
+retaken on branch s4-force (valve compensation, 10 s hold, friction share in the force loop:
+only force figures and force.csv's force columns changed, the trajectory is identical; the
+polish's force rms fell from 0.668 to 0.440 N, its peak from 10.76 to 10.19 N).
 Runtimes, the job's source path and the program's hash (its header names the job file) are
 left out; every other number of report.json is kept, with every 5000th trajectory and force row.
 """

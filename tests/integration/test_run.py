@@ -68,10 +68,10 @@ def test_default_program_checks_against_its_trajectory(default_run: Path) -> Non
 
 @pytest.mark.xfail(
     strict=True,
-    reason="issue 10: on the nonlinear cylinder (the job default) the force is 1.68 N off F_d "
-    "outside the board/aluminium crossings (bound 1 N) and 4.6 N while crossing (bound 2 N): "
+    reason="issue 10: on the nonlinear cylinder (the job default) the force is 1.77 N off F_d "
+    "outside the board/aluminium crossings (bound 1 N) and 2.75 N while crossing (bound 2 N): "
     "the supervisor's measured secant stiffness, which scales the loop, lags the stiffness "
-    "ramp under the pad (1.51 / 3.47 N on the linear plant)",
+    "ramp under the pad",
 )
 def test_force_with_height_error_and_board_aluminium_change(tmp_path: Path) -> None:
     job = ROOT / "examples" / "plate_board_aluminium.toml"
