@@ -150,10 +150,7 @@ def valve_command(p: np.ndarray, s: np.ndarray, u: float, y: float) -> tuple[flo
     if p[P_COMPENSATE] < 0.5 or u == 0.0:
         return u, u
     chamber = p[P_ATMOSPHERE] + max(s[S_X3], 0.0) / p[P_AREA]
-    if u > 0.0:
-        flow = _flow(p, p[P_SUPPLY], chamber)
-    else:
-        flow = _flow(p, chamber, p[P_ATMOSPHERE])
+    flow = _flow(p, p[P_SUPPLY], chamber) if u > 0.0 else _flow(p, chamber, p[P_ATMOSPHERE])
     volume = p[P_DEAD_VOLUME] + p[P_AREA] * min(max(y, 0.0), p[P_STROKE])
     gain = flow / volume / p[P_FILL_REFERENCE]  # g(sense, P_a, y) / g
     factor = MAX_VALVE_FACTOR if gain * MAX_VALVE_FACTOR <= 1.0 else 1.0 / gain

@@ -35,9 +35,9 @@ from robot_description.schema import check_fields, param
 __all__ = [
     "STATED_MODEL_COEFFICIENTS",
     "LinearPlant",
-    "ValveFlow",
     "ModelComparison",
     "PneumaticParams",
+    "ValveFlow",
     "build_stated_model",
     "build_table_model",
     "compare_models",

@@ -139,3 +139,56 @@ def test_default_spool_gain_reproduces_the_stated_gain() -> None:
 def test_parameters_built_in_code_are_checked(make: object, pattern: str) -> None:
     with pytest.raises(ScenarioError, match=pattern):
         make()  # type: ignore[operator]
+
+
+def test_valve_compensation_gives_the_design_gain_both_ways() -> None:
+    """The controller's valve command, through the plant's real valve, gives g U both ways."""
+    from force_control._inner_loop import (
+        MAX_VALVE_FACTOR,
+        N_STATE,
+        S_X3,
+        build_inner_loop_parameters,
+        valve_command,
+    )
+
+    plant = NonlinearPlantParams()
+    design = linearize(plant, plant.operating_position_m, plant.operating_pressure_Pa())
+    assert design.valve_flow is not None
+    kwargs = {
+        "mass_kg": design.mass_kg,
+        "damping_N_s_per_m": design.damping_N_s_per_m,
+        "stiffness_N_per_m": design.stiffness_N_per_m,
+        "force_rate_gain_N_per_V_s": design.force_rate_gain_N_per_V_s,
+        "pole_rad_s": 200.0,
+        "design_stiffness_N_per_m": 5e4,
+        "valve_limit_V": 10.0,
+        "observer_a": np.eye(3),
+        "observer_b": np.zeros((3, 2)),
+        "observer_gain": np.zeros(3),
+        "stroke_m": 0.03,
+    }
+    p = build_inner_loop_parameters(**kwargs, valve_flow=design.valve_flow)
+    c = plant.build_vector()
+    y = plant.operating_position_m
+    volume = plant.dead_volume_m3 + plant.pneumatic.piston_area_m2 * y
+    chamber_gain = plant.pneumatic.piston_area_m2 * 1.4 * 287.1 * 290.0 / volume  # dF_p/dm
+    for force in (2.0, 10.0, 30.0):
+        s = np.zeros(N_STATE)
+        s[S_X3] = force
+        pa = plant.operating_pressure_Pa(force)
+        for u in (0.05, -0.05):
+            sent, effective = valve_command(p, s, u, y)
+            area = c[14] * abs(sent)
+            q = _mass_flow(c, area, c[7], pa) if sent > 0 else -_mass_flow(c, area, pa, c[8])
+            # F_p' of the real valve (at rest) equals the design's g times the effective command.
+            assert chamber_gain * q == pytest.approx(
+                design.force_rate_gain_N_per_V_s * effective, rel=0.02
+            )
+            assert effective == pytest.approx(u)  # within the factor's bound here
+    # Without a flow characteristic the command passes unchanged.
+    plain = build_inner_loop_parameters(**kwargs)
+    assert valve_command(plain, np.zeros(N_STATE), -0.05, y) == (-0.05, -0.05)
+    # Near the atmosphere the exhaust fades: the factor stops at its bound.
+    sent, effective = valve_command(p, np.zeros(N_STATE), -0.05, y)
+    assert sent == pytest.approx(-0.05 * MAX_VALVE_FACTOR)
+    assert effective == pytest.approx(-0.05)
