@@ -206,6 +206,7 @@ def _command_force(args: argparse.Namespace) -> int:
 
 def _command_run(args: argparse.Namespace) -> int:
     from process.output_folder import OutputLock, check_output_folder
+    from process.resources import use_memory_budget
 
     budget = _memory_budget(args)
     if args.job is not None:
@@ -213,8 +214,17 @@ def _command_run(args: argparse.Namespace) -> int:
 
         check_input_file(args.job, "job file")
     folder = check_output_folder(args.out)
-    with OutputLock(folder):  # a second run into the same folder: exit 2 naming this one
+    with OutputLock(folder), use_memory_budget(budget):
+        # A second run into the same folder: exit 2 naming this one. The job's mesh files and
+        # measured map are checked against the budget as they are loaded.
         return _run_locked(args, folder, budget)
+
+
+def _run_files(folder: Path) -> list[str]:
+    """The files the run wrote (its tables are CSV or Parquet: `[output] csv_max_rows`)."""
+    from process.staged_output import RUN_FILES
+
+    return sorted(p.name for p in folder.iterdir() if p.name in RUN_FILES)
 
 
 def _program_line(program: ProgramReport | None) -> str:
@@ -235,11 +245,17 @@ def _program_line(program: ProgramReport | None) -> str:
 def _run_locked(args: argparse.Namespace, folder: Path, budget: int) -> int:
     from process.job import load_job
     from process.job_run import RUN_STAGES, run_job
-    from process.resources import check_budget, check_output_room, estimate_job
+    from process.resources import (
+        check_budget,
+        check_output_room,
+        check_program_lines,
+        estimate_job,
+    )
 
     job = load_job(args.job)
     estimate = estimate_job(job)
     check_budget(estimate, budget)
+    check_program_lines(job)
     check_output_room(estimate, folder)
     print(f"polishplan run: {job.name} ({job.source})", flush=True)
     stage = {"n": 0}
@@ -326,11 +342,7 @@ def _run_locked(args: argparse.Namespace, folder: Path, budget: int) -> int:
         ),
         ("runtime", f"{time.perf_counter() - clock['t']:.2f} s"),
         ("motion program", _program_line(report.program)),
-        (
-            "outputs",
-            f"{args.out}/{{trajectory.csv, program.pmc, force.csv, removal.csv, report.json, "
-            "force.png, trajectory.png, removal.png, preview.html}",
-        ),
+        ("outputs", f"{args.out}/{{{', '.join(_run_files(Path(args.out)))}}}"),
     ]
     _print_table(rows)
     print(f"  preview: {Path(args.out).resolve() / 'preview.html'} (standalone, opens offline)")

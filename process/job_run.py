@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import dataclasses
 import shutil
-import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -37,7 +36,12 @@ from process.force_csv import write_force_csv
 from process.job import Job
 from process.motion_program import build_motion_program
 from process.plots import plot_force, plot_removal, plot_trajectory
-from process.removal import PlanetaryHead, RemovalMap, compute_removal_map
+from process.removal import (
+    PlanetaryHead,
+    RemovalMap,
+    compute_removal_map,
+    compute_removal_map_shared,
+)
 from process.report import (
     ForceErrorEffect,
     ForceReport,
@@ -50,7 +54,7 @@ from process.report import (
     write_report,
 )
 from process.staged_output import StagedOutput
-from process.tables import write_csv_columns
+from process.tables import table_name, write_csv_columns
 from process.trajectory_csv import write_trajectory_csv
 from process.visualization import PreviewScene, build_preview_scene, write_preview_html
 from robot_description import HybridRobot
@@ -265,9 +269,15 @@ def run_job(
         timings["total"] = time.perf_counter() - start
         return JobResult(plan, trace, report, None)
 
-    # The PNGs are drawn in a child process on another core while this one goes on.
-    png_dir = Path(tempfile.mkdtemp(prefix="polishplan-plots-"))
-    plots = BackgroundTask(lambda: _write_plots(job, trajectory, trace, removal, png_dir))
+    # The PNGs are drawn in a child process on another core while this one goes on, into the
+    # staging folder (a run killed with SIGKILL leaves nothing in /tmp).
+    staged = StagedOutput(out_dir).begin()
+    try:
+        png_dir = staged.scratch("plots")
+        plots = BackgroundTask(lambda: _write_plots(job, trajectory, trace, removal, png_dir))
+    except BaseException:
+        staged.abandon()
+        raise
     try:
         say(next(stages))
         clock = time.perf_counter()
@@ -296,14 +306,20 @@ def run_job(
 
         say(next(stages))
         clock = time.perf_counter()
-        with StagedOutput(out_dir) as out:
-            write_trajectory_csv(out.path("trajectory.csv"), trajectory)
+        with staged as out:
+            rows = job.output.csv_max_rows  # beyond: trajectory.parquet, force.parquet
+            n = trajectory.t_s.size
+            write_trajectory_csv(
+                out.path(table_name("trajectory", n, rows)), trajectory, csv_max_rows=rows
+            )
             out.write_text("program.pmc", export.text)
             clock_preview = time.perf_counter()
             write_preview_html(scene, out.path("preview.html"), title=f"polishplan: {job.name}")
             timings["preview"] += time.perf_counter() - clock_preview
             _write_removal_csv(out.path("removal.csv"), removal, job.workpiece.aperture_radius_m)
-            write_force_csv(out.path("force.csv"), trace, trajectory.s_m)
+            write_force_csv(
+                out.path(table_name("force", n, rows)), trace, trajectory.s_m, csv_max_rows=rows
+            )
             clock_plots = time.perf_counter()
             plots.wait()
             timings["waiting_for_plots"] = time.perf_counter() - clock_plots
@@ -328,7 +344,7 @@ def run_job(
             write_report(out, report)
     finally:
         plots.cancel()
-        shutil.rmtree(png_dir, ignore_errors=True)
+        staged.abandon()  # nothing if the run landed
     return JobResult(plan, trace, report, scene)
 
 
@@ -398,7 +414,7 @@ def _compute_removal(
     common = {"half_width_m": half, "step_m": job.preston.grid_step_m}
     k_p = job.preston.coefficient_m2_per_N
     actual = compute_removal_map(head, k_p, uv, trace.f_contact_N, dt, **common)
-    ideal = compute_removal_map(head, k_p, uv, desired_N, dt, **common)
+    ideal = compute_removal_map_shared(head, k_p, uv, desired_N, dt, **common)  # sweeps
     polish = trajectory.mask("polish")
     step = job.preston.grid_step_m
     index = np.clip(

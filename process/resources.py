@@ -15,16 +15,21 @@ FIFO is refused before a byte is read).
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 import re
 import resource
-import stat
+from collections.abc import Iterator
+from contextlib import contextmanager
+from contextvars import ContextVar
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from process.exceptions import ProcessError
+from robot_description.schema.files import check_input_file as check_input_file_of_schema
+from robot_description.schema.files import format_bytes as _size
 
 __all__ = [
     "MAX_INPUT_FILE_BYTES",
@@ -33,23 +38,38 @@ __all__ = [
     "ResourceEstimate",
     "check_budget",
     "check_input_file",
+    "check_map_file",
+    "check_mesh_file",
     "check_output_room",
+    "check_program_lines",
     "default_memory_budget",
     "estimate_job",
+    "estimate_mesh_faces",
     "estimate_scenario",
+    "memory_budget",
     "parse_memory",
+    "use_memory_budget",
 ]
 
 MAX_INPUT_FILE_BYTES = 4 * 2**20
 """Largest job, scenario or geometry file read [bytes] (the examples are ~2 kB)."""
 MAX_PROGRAM_FILE_BYTES = 1 * 2**30
 """Largest motion program read back [bytes] (the default job's is 0.4 MB)."""
-BASE_MEMORY_B = 320 * 2**20
+BASE_MEMORY_B = 280 * 2**20
 """Peak resident memory of a run without its samples and grid: the libraries, the robot,
-the preview (fit: 342 MiB; 20 MiB less, so that the estimate stays a lower bound)."""
+the preview (fit: 297 MiB with the force kernels loaded from numba's cache; less, so that
+the estimate stays a lower bound)."""
 MEMORY_PER_SAMPLE_B = 450
-"""Peak memory per servo sample of a run. Measured peak RSS: the plate 423 MiB at 91 k
-samples, at a quarter of the feed 532 MiB at 337 k samples (the same grid)."""
+"""Peak memory per servo sample of a run writing CSV tables. Measured peak RSS: the plate
+385 MiB at 91 k samples, at a quarter of the feed 509 MiB at 333 k samples (the same grid):
+537 B a sample."""
+MEMORY_PER_SAMPLE_PARQUET_B = 350
+"""The same for a run writing Parquet tables (more rows than `[output] csv_max_rows`): the
+segment column stays codes, the tables go out in row groups. Measured: 437 and 541 MiB at
+91 k and 333 k samples (430 B a sample; 373 B in a second series)."""
+PARQUET_MEMORY_B = 60 * 2**20
+"""What writing Parquet adds once: pyarrow itself (55 MiB) and its writer's buffers (the
+plate job at two feeds: 32-52 MiB more than with CSV tables; 95 MiB in a second series)."""
 MEMORY_PER_CELL_B = 200
 """Peak memory per removal grid cell: the plate 423 MiB at 213 k cells, at half the grid
 step 553 MiB at 848 k cells (the same samples)."""
@@ -68,6 +88,20 @@ OUTPUT_PER_CELL_B = 20
 """removal.csv per grid cell, a lower bound (28 B per cell inside the aperture measured)."""
 OUTPUT_FIXED_B = 4 * 2**20
 """preview.html and the PNGs, a lower bound (4.4 MB + 0.3 MB on the default job)."""
+MEMORY_PER_MESH_FACE_B = 400
+"""Peak memory per triangle of a mesh file, loaded and ray-cast (trimesh: vertices, faces,
+normals, the ray tree). Measured from 200 k to 800 k triangles: 560 B (STL), 520 B (PLY),
+460 B (OBJ) more per added triangle."""
+MESH_FILE_BYTES_PER_FACE_MAX = {".obj": 256}
+"""Most bytes a triangle takes in a text mesh file, by suffix (else 512 B: an ASCII STL facet
+with full-precision numbers is ~280 B, indented ~400 B; an OBJ face ~40 B with its share of
+the vertices, ~200 B with normals and texture coordinates): size / this is a lower bound of
+its triangles."""
+MESH_HEADER_BYTES = 4096
+MAP_MEMORY_PER_FILE_BYTE = {".csv": 4}
+"""Peak memory of reading a measured map per byte of its file, a lower bound: a CSV grid
+9.1 B (numpy's genfromtxt), a .npy 2.1 B measured; binary formats (.npy, .h5, .datx, .dat:
+float32 or compressed on disk, float64 in memory) at least 1 B."""
 TRANSFER_S = 10.0
 """Approach and retract: at least this long [s] (10 s on the default job)."""
 TABLE_STEP_M = 2.5e-4
@@ -96,13 +130,6 @@ class ResourceEstimate:
     output_bytes: int
     largest_file_bytes: int
     drivers: str
-
-
-def _size(n_bytes: float) -> str:
-    for unit, scale in (("TiB", 2**40), ("GiB", 2**30), ("MiB", 2**20), ("kiB", 2**10)):
-        if n_bytes >= scale:
-            return f"{n_bytes / scale:.3g} {unit}"
-    return f"{n_bytes:.0f} B"
 
 
 def parse_memory(text: str) -> int:
@@ -157,11 +184,19 @@ def estimate_job(job: Any) -> ResourceEstimate:
     half = job.workpiece.aperture_radius_m + job.tool.pad_radius_m + job.tool.eccentricity_m
     cells = math.ceil(2.0 * half / job.preston.grid_step_m + 1.0) ** 2
     table = length / TABLE_STEP_M
+    faces = 0  # the triangles of the meshes the run holds
+    for piece in (job.workpiece, getattr(job.surface, "real_mesh", None)):
+        mesh: Any = getattr(piece, "mesh", None)
+        faces += len(mesh.faces) if hasattr(mesh, "faces") else 0
+    output = getattr(job, "output", None)
+    parquet = output is not None and samples > output.csv_max_rows
     memory = (
         BASE_MEMORY_B
-        + samples * MEMORY_PER_SAMPLE_B
+        + (PARQUET_MEMORY_B + samples * MEMORY_PER_SAMPLE_PARQUET_B if parquet else 0)
+        + (0 if parquet else samples * MEMORY_PER_SAMPLE_B)
         + cells * MEMORY_PER_CELL_B
         + table * MEMORY_PER_TABLE_POINT_B
+        + faces * MEMORY_PER_MESH_FACE_B
     )
     return ResourceEstimate(
         samples=samples,
@@ -177,8 +212,48 @@ def estimate_job(job: Any) -> ResourceEstimate:
             "path.laps, path.passes), "
             f"{cells:,} removal grid cells (workpiece size / preston.grid_step_m = "
             f"{job.preston.grid_step_m:g} m)"
+            + (f", {faces:,} mesh triangles (workpiece.mesh_file)" if faces else "")
         ),
     )
+
+
+def check_program_lines(job: Any) -> None:
+    """Refuse a job whose program cannot fit `export.lines_per_program`, before any work.
+
+    A lower bound of the lines the export needs: the longest stretch between rest points of
+    the polishing path takes at least its length / the highest feed, and a move line covers
+    at most one segment time (`export.segment_rule = "fixed"`: `export.segment_time_ms`;
+    "longest": the dialect's maximum, 4 096 ms). The exporter checks the real count. It
+    holds because the tool comes to rest only at the path's rest points and its ends: every
+    path kind is tangent-continuous (G2-blended), so the feed never drops to zero between.
+
+    Raises:
+        ResourceError: The same advice as the exporter's, with the figures.
+    """
+    from process.dialects import DIALECTS
+
+    export = job.export
+    if export.mode != "program":
+        return
+    try:
+        planar = job.path.build_planar(job.workpiece)
+    except (TypeError, AttributeError, ValueError):
+        return  # the planner will say what is wrong with the path
+    cuts = [0.0, *planar.rest_points.tolist(), planar.length]
+    stretch_m = max(b - a for a, b in itertools.pairwise(cuts))
+    feed = max(job.planner.feed_m_s, getattr(job.planner, "feed_max_m_s", None) or 0.0)
+    longest = export.segment_rule == "longest"
+    step_ms = DIALECTS[export.dialect].max_segment_ms if longest else export.segment_time_ms
+    lines = math.ceil(stretch_m / feed * 1e3 / step_ms)
+    if lines > export.lines_per_program:
+        raise ResourceError(
+            f"export.lines_per_program = {export.lines_per_program}: a stretch of "
+            f"{stretch_m:.4g} m between rest points at planner.feed_m_s = {feed:g} m/s needs at "
+            f"least {lines:,} lines of {step_ms:g} ms (export.segment_rule = "
+            f'"{export.segment_rule}"); raise it, set export.mode = "rotary" to stream the job '
+            "through the rotary buffer, or set path.rest_between_passes = true for a rest point "
+            "(and a program split) after every pass"
+        )
 
 
 def estimate_scenario(scenario: Any) -> ResourceEstimate:
@@ -242,23 +317,94 @@ def check_output_room(estimate: ResourceEstimate, folder: Path) -> None:
 def check_input_file(path: str | Path, what: str, max_bytes: int = MAX_INPUT_FILE_BYTES) -> None:
     """Refuse before reading what is not a regular file of at most `max_bytes`.
 
+    The schema's check (`robot_description.schema.files.check_input_file`) with this
+    module's error; a missing file is left to the loader's own message.
+
     Raises:
-        ResourceError: A device, a FIFO, a folder, a huge file (missing files are left to
-            the loader's own message).
+        ResourceError: A device, a FIFO, a folder, a huge file.
     """
+    check_input_file_of_schema(path, what, ResourceError, max_bytes=max_bytes, missing_ok=True)
+
+
+_BUDGET: ContextVar[int | None] = ContextVar("polishplan_memory_budget", default=None)
+
+
+def memory_budget() -> int:
+    """The memory budget in force: `--max-memory` (`use_memory_budget`), else the default."""
+    budget = _BUDGET.get()
+    return default_memory_budget() if budget is None else budget
+
+
+@contextmanager
+def use_memory_budget(budget_bytes: int) -> Iterator[None]:
+    """Within the block, `memory_budget()` is `budget_bytes` (the CLI's --max-memory).
+
+    The loaders of the files a job names (meshes, the measured map) check against it.
+    """
+    token = _BUDGET.set(budget_bytes)
     try:
-        info = os.stat(path)
-    except FileNotFoundError:
-        return
-    except OSError as exc:
-        raise ResourceError(f"{path}: cannot read the {what}: {exc.strerror}") from exc
-    if stat.S_ISDIR(info.st_mode):
-        raise ResourceError(f"{path}: a folder, not a {what}")
-    if not stat.S_ISREG(info.st_mode):
-        raise ResourceError(f"{path}: not a regular file (a device or a pipe), not a {what}")
-    if info.st_size > MAX_INPUT_FILE_BYTES:
-        raise ResourceError(
-            f"{path}: {_size(info.st_size)}; a {what} may be at most {_size(MAX_INPUT_FILE_BYTES)}"
+        yield
+    finally:
+        _BUDGET.reset(token)
+
+
+def estimate_mesh_faces(path: str | Path) -> int:
+    """Triangles a mesh file holds, a lower bound, from its header or its size (not loaded).
+
+    Binary STL: the count in its header; PLY: its `element face` line; anything else (ASCII
+    STL, OBJ, ...): the file's size / the most bytes a triangle takes there
+    (`MESH_FILE_BYTES_PER_FACE_MAX`).
+    """
+    path = Path(path)
+    size = path.stat().st_size
+    with path.open("rb") as stream:
+        head = stream.read(MESH_HEADER_BYTES)
+    suffix = path.suffix.lower()
+    if suffix == ".stl" and len(head) >= 84:  # binary: 84 + 50 B a triangle, exactly
+        count = int.from_bytes(head[80:84], "little")
+        if 84 + 50 * count == size:
+            return count
+    if suffix == ".ply" and head.startswith(b"ply"):
+        match = re.search(rb"\nelement\s+face\s+(\d+)", head)
+        if match:
+            return int(match.group(1))
+    return size // MESH_FILE_BYTES_PER_FACE_MAX.get(suffix, 512)
+
+
+def check_mesh_file(path: str | Path, key: str, error: type[ValueError] = ResourceError) -> int:
+    """Refuse a mesh file whose loading would exceed the memory budget in force.
+
+    Returns the estimated triangle count.
+
+    Raises:
+        error: With the file, its triangles, the figure and the budget.
+    """
+    faces = estimate_mesh_faces(path)
+    need = BASE_MEMORY_B + faces * MEMORY_PER_MESH_FACE_B
+    budget = memory_budget()
+    if need > budget:
+        raise error(
+            f"{key} = {str(path)[:200]!r}: {faces:,} triangles or more would need at least "
+            f"{_size(need)} of memory, over the budget of {_size(budget)} (--max-memory); "
+            "decimate the mesh or raise --max-memory"
         )
-    if not os.access(path, os.R_OK):
-        raise ResourceError(f"{path}: the {what} is not readable")
+    return faces
+
+
+def check_map_file(path: str | Path, key: str, error: type[ValueError] = ResourceError) -> None:
+    """Refuse a measured-surface map whose reading would exceed the memory budget in force.
+
+    Raises:
+        error: With the file, its size, the figure and the budget.
+    """
+    path = Path(path)
+    size = path.stat().st_size
+    factor = MAP_MEMORY_PER_FILE_BYTE.get(path.suffix.lower(), 1)
+    need = BASE_MEMORY_B + size * factor
+    budget = memory_budget()
+    if need > budget:
+        raise error(
+            f"{key} = {str(path)[:200]!r}: a {_size(size)} map would need at least "
+            f"{_size(need)} of memory to read, over the budget of {_size(budget)} "
+            "(--max-memory); resample the map or raise --max-memory"
+        )
