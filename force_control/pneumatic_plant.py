@@ -190,6 +190,11 @@ class LinearPlant:
                 f"LinearPlant.leak_rate_1_per_s = {self.leak_rate_1_per_s!r}: must be >= 0 "
                 "and finite [1/s]"
             )
+        if not (math.isfinite(self.coulomb_friction_N) and self.coulomb_friction_N >= 0.0):
+            raise ScenarioError(
+                f"LinearPlant.coulomb_friction_N = {self.coulomb_friction_N!r}: must be >= 0 "
+                "and finite [N]"
+            )
 
     @property
     def coefficients(self) -> tuple[float, float, float]:
