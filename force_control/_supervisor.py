@@ -83,7 +83,15 @@ S_K_SECANT = 7  # measured secant stiffness [N/m]
 S_SECANT_SET = 8  # 1 once measured in the present contact
 S_CAPPED = 9  # 1 when the last valve command was cut by the force cap
 S_F_MEAN = 10  # mean force since the contact was lost [N]
-N_STATE = 11
+S_Y_BEFORE = 11  # piston position and force of the sample before the last in contact
+S_F_BEFORE = 12
+S_F_LAST = 13  # force at S_Y_LAST [N]
+N_STATE = 14
+
+EXTRAPOLATE_N = 2.0
+"""A contact lost while the force fell by more than this in its last sample (a surface that
+jumped stiffer throws the piston off) is held where the last two samples put a force of the
+impact margin, not where the piston last was, deep in the stiffer surface."""
 
 
 def build_supervisor_parameters(
@@ -149,7 +157,10 @@ def observe_contact(p: np.ndarray, s: np.ndarray, f: float, y: float) -> bool:
         s[S_SECANT_SET] = 0.0
     if contact:
         s[S_EVER] = 1.0
-        s[S_Y_LAST] = y
+        if onset:
+            s[S_Y_LAST], s[S_F_LAST] = y, f
+        s[S_Y_BEFORE], s[S_F_BEFORE] = s[S_Y_LAST], s[S_F_LAST]
+        s[S_Y_LAST], s[S_F_LAST] = y, f
         s[S_T_LOST] = 0.0
         # The secant over the last force change of at least `step`: the first after 0.5 N
         # (from the onset), later after 2 N. A change of force in the other sense than the
@@ -165,6 +176,14 @@ def observe_contact(p: np.ndarray, s: np.ndarray, f: float, y: float) -> bool:
     elif s[S_T_LOST] >= 0.0:
         if s[S_CONTACT] > 0.5:
             s[S_F_MEAN] = 0.0  # the mean counts from the loss
+            df = s[S_F_BEFORE] - s[S_F_LAST]
+            dy = s[S_Y_BEFORE] - s[S_Y_LAST]
+            if df > EXTRAPOLATE_N and dy > 0.0:
+                # Thrown off a surface that jumped stiffer: the last position in contact was
+                # deep in it; hold where the last two samples put the surface.
+                zero = s[S_Y_LAST] - s[S_F_LAST] * dy / df
+                zero += p[P_MARGIN] * dy / df  # pressed by the margin at the last two's stiffness
+                s[S_Y_LAST] = min(s[S_Y_LAST], max(zero, p[P_Y_MIN]))
         s[S_F_MEAN] += p[P_TOUCH_ALPHA] * (f - s[S_F_MEAN])
         s[S_T_LOST] += p[P_DT]
     s[S_CONTACT] = 1.0 if contact else 0.0
