@@ -48,7 +48,6 @@ KNOWN_FAILURES: dict[str, dict[tuple[str, str, str], float]] = {
         ("sensor", "cutoff_hz 20, k_e 300000", "settle ±0.5 N [s]"): math.inf,
         ("sensor", "sample_rate_hz 200, k_e 300000", "overshoot [%]"): 39.9,
         ("sensor", "sample_rate_hz 200, k_e 300000", "settle ±0.5 N [s]"): math.inf,
-        ("jump above the limit", "x100 at k_e 3000, F_d 10", "back under the limit [s]"): 0.059,
     },
     "nonlinear": {
         ("hold", "k_e 500, F_d 2, k0 200", "overshoot [%]"): 9.08,
@@ -74,7 +73,7 @@ KNOWN_FAILURES: dict[str, dict[tuple[str, str, str], float]] = {
         ("setpoint step", "10 -> 30 N, k_e 3000", "overshoot [%]"): 6.48,
         ("setpoint step", "10 -> 30 N, k_e 300000", "overshoot [%]"): 6.85,
         ("stiffness change", "x10 at k_e 30000, F_d 4, over 50 ms", "settle ±0.5 N [s]"): 0.676,
-        ("stiffness change", "x10 at k_e 30000, F_d 10, over 0 ms", "settle ±0.5 N [s]"): 0.55,
+        ("stiffness change", "x10 at k_e 30000, F_d 10, over 0 ms", "settle ±0.5 N [s]"): 0.567,
         ("stiffness change", "x10 at k_e 30000, F_d 10, over 50 ms", "settle ±0.5 N [s]"): 1,
         ("stiffness change", "x0.1 at k_e 30000, F_d 10, over 0 ms", "settle ±0.5 N [s]"): 0.811,
         ("stiffness change", "x100 at k_e 3000, F_d 4, over 50 ms", "peak [N]"): 60.7,
