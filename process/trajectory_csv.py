@@ -34,15 +34,28 @@ TRAJECTORY_COLUMNS = (
     "leg1_m",
     "leg2_m",
     "leg3_m",
+    "u_m",
+    "v_m",
 )
 
 
 def write_trajectory_csv(
-    path: str | Path, trajectory: Trajectory, *, csv_max_rows: int = CSV_MAX_ROWS
+    path: str | Path,
+    trajectory: Trajectory,
+    surface_uv_m: np.ndarray,
+    *,
+    csv_max_rows: int = CSV_MAX_ROWS,
 ) -> Path:
     """Write the trajectory (CSV: positions to 0.1 µm, angles to 1 µrad); returns its path.
 
     Longer than `csv_max_rows`: `path` with the suffix .parquet (full float64 values).
+
+    Args:
+        path: The file.
+        trajectory: The delivered trajectory.
+        surface_uv_m: The tool tip in the workpiece's surface coordinates (u, v) at every
+            sample, n x 2 [m].
+        csv_max_rows: Most rows written as CSV.
     """
     tr = trajectory
     names = LabelColumn(tr.segment, tuple(SEGMENTS))
@@ -55,9 +68,11 @@ def write_trajectory_csv(
         tr.feed_m_s,
         *tr.q.T,
         *tr.actuators[:, :3].T,
+        *np.asarray(surface_uv_m).T,
     ]
     formats = ["%.4f", "s", "%.7f"] + ["%.7f"] * 3 + ["%.8f"] * 3 + ["%.6f"]
     formats += ["%.8f", "%.8f", "%.7f", "%.8f", "%.8f", "%.7f", "%.7f", "%.7f"]
+    formats += ["%.7f", "%.7f"]
     return write_table(path, TRAJECTORY_COLUMNS, columns, formats, csv_max_rows=csv_max_rows)
 
 
