@@ -13,7 +13,10 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from process import interrupts
+from process import (
+    _early_signals,  # noqa: F401  (first: handlers while starting)
+    interrupts,
+)
 from process.cli_guard import guarded
 
 if TYPE_CHECKING:

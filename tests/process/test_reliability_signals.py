@@ -185,3 +185,42 @@ def test_a_killed_run_leaves_its_plots_only_in_its_staging_folder(tmp_path: Path
     assert list(scratch_tmp.iterdir()) == []
     staging = [p for p in tmp_path.iterdir() if "-stage-" in p.name]
     assert len(staging) == 1 and (staging[0] / ".scratch-plots").is_dir()
+
+
+@pytest.mark.parametrize("name", ["SIGINT", "SIGTERM"])
+def test_a_signal_while_the_command_starts_is_one_line(tmp_path: Path, name: str) -> None:
+    """Between `process.cli`'s first import and `main`'s handlers: exit 128 + signal, one line.
+
+    The subprocess runs a copy of the console script, which signals itself right after the
+    import, before `main` runs: deterministic, unlike a timed signal.
+    """
+    import subprocess
+    import sys
+
+    script = tmp_path / "polishplan"
+    script.write_text(
+        "import os, signal, sys, time\n"
+        "import process.cli\n"
+        f"os.kill(os.getpid(), signal.{name})\n"
+        "time.sleep(5)\n"
+        "print('not stopped')\n"
+    )
+    run = subprocess.run(
+        [sys.executable, str(script)], capture_output=True, text=True, timeout=60, check=False
+    )
+    assert run.returncode == 128 + getattr(signal, name), (run.returncode, run.stderr)
+    assert run.stderr.strip().splitlines() == [
+        f"polishplan: stopped by {name} while starting; nothing was written"
+    ]
+    assert "not stopped" not in run.stdout
+
+
+def test_importing_the_cli_keeps_the_importers_handlers() -> None:
+    import subprocess
+    import sys
+
+    code = (
+        "import signal; before = signal.getsignal(signal.SIGINT); import process.cli; "
+        "assert signal.getsignal(signal.SIGINT) is before, signal.getsignal(signal.SIGINT)"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=60)
