@@ -296,7 +296,7 @@ def test_the_memory_estimate_of_the_example_figuring_job_follows_its_dwell() -> 
 
     job = load_job(ROOT / "examples" / "figuring_plate.toml")
     polish_s = estimate_job(job).samples / job.planner.servo_rate_hz - TRANSFER_S
-    asked = _asked_dwell_s(job)  # the whole disc: 8 359 s (6 978 s in the raster's reach)
+    asked = _asked_dwell_s(job)  # on the whole disc (7 630 s in the raster's reach)
     length = job.path.build_planar(job.workpiece).length
     assert polish_s > 2.0 * length / job.planner.feed_m_s
     assert 0.5 * asked <= polish_s <= asked
