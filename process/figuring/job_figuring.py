@@ -253,46 +253,49 @@ def plan_figuring(
             region=reach,
         )
 
+    def plan_for(solution: DwellSolution) -> tuple[FeedProfile, PlanResult]:
+        """The feed of a dwell map along the path, and the plan with it (timed)."""
+        clock = time.perf_counter()
+        feed = _feed_profile(setup, solution, path, limits)
+        plan = plan_polishing(robot, path, limits, feed_profile=feed)
+        timings["planning"] = timings.get("planning", 0.0) + time.perf_counter() - clock
+        return feed, plan
+
     clock = time.perf_counter()
     first_solution = solve(setup.surface)
     solved: tuple[DwellSolution, ...] = (first_solution,)
     timings["dwell_solver"] = time.perf_counter() - clock
-    clock = time.perf_counter()
-    feed = _feed_profile(setup, first_solution, path, limits)
-    plan = plan_polishing(robot, path, limits, feed_profile=feed)
-    timings["planning"] = time.perf_counter() - clock
+    feed, plan = plan_for(first_solution)
     first, difference = measure_dwell_difference(
         setup, plan, first_solution, feed, placement_matrix, limits.dt_s
     )
-    limit = CORRECTION_THRESHOLD * first_solution.residual_rms_m
-    if not table.correction_pass:
+
+    def result(
+        solution: DwellSolution, corrected: DwellDifference | None, correction: str
+    ) -> FiguringPlan:
         return FiguringPlan(
             plan=plan,
-            solution=first_solution,
+            solution=solution,
             first_solution=first_solution,
             feed=feed,
             first_pass=first,
-            corrected_pass=None,
-            correction="off (figuring.correction_pass = false)",
+            corrected_pass=corrected,
+            correction=correction,
             solved=solved,
             runtime_s=timings,
         )
+
+    limit = CORRECTION_THRESHOLD * first_solution.residual_rms_m
+    if not table.correction_pass:
+        return result(first_solution, None, "off (figuring.correction_pass = false)")
     if first.rms_removal_difference_m <= limit:
-        return FiguringPlan(
-            plan=plan,
-            solution=first_solution,
-            first_solution=first_solution,
-            feed=feed,
-            first_pass=first,
-            corrected_pass=None,
-            correction=(
-                f"not needed: the delivered dwell's removal differs by "
-                f"{first.rms_removal_difference_m:.3g} m RMS, "
-                f"is within {CORRECTION_THRESHOLD:g} x the dwell map's residual "
-                f"{first_solution.residual_rms_m:.3g} m RMS"
-            ),
-            solved=solved,
-            runtime_s=timings,
+        return result(
+            first_solution,
+            None,
+            f"not needed: the delivered dwell's removal differs by "
+            f"{first.rms_removal_difference_m:.3g} m RMS, "
+            f"is within {CORRECTION_THRESHOLD:g} x the dwell map's residual "
+            f"{first_solution.residual_rms_m:.3g} m RMS",
         )
     del plan  # the first trajectory's memory, before the second is planned
     clock = time.perf_counter()
@@ -300,10 +303,7 @@ def plan_figuring(
     solution = solve(dataclasses.replace(setup.surface, error_m=target))
     solved = (first_solution, solution)
     timings["dwell_solver"] += time.perf_counter() - clock
-    clock = time.perf_counter()
-    feed = _feed_profile(setup, solution, path, limits)
-    plan = plan_polishing(robot, path, limits, feed_profile=feed)
-    timings["planning"] += time.perf_counter() - clock
+    feed, plan = plan_for(solution)
     second, _ = measure_dwell_difference(setup, plan, solution, feed, placement_matrix, limits.dt_s)
     made = (
         f"made: the delivered dwell's removal differed by {first.rms_removal_difference_m:.3g} "
@@ -314,35 +314,16 @@ def plan_figuring(
         # The pass made it worse: plan the first dwell map again (the plan is deterministic;
         # holding the first trajectory through the second plan would double the memory).
         del plan
-        clock = time.perf_counter()
-        feed = _feed_profile(setup, first_solution, path, limits)
-        plan = plan_polishing(robot, path, limits, feed_profile=feed)
-        timings["planning"] += time.perf_counter() - clock
-        return FiguringPlan(
-            plan=plan,
-            solution=first_solution,
-            first_solution=first_solution,
-            feed=feed,
-            first_pass=first,
-            corrected_pass=second,
-            correction=(
-                f"{made}, but it left {second.setpoint_residual_rms_m:.3g} m RMS against the "
-                f"first plan's {first.setpoint_residual_rms_m:.3g} m: the first plan is kept"
-            ),
-            solved=solved,
-            runtime_s=timings,
+        feed, plan = plan_for(first_solution)
+        return result(
+            first_solution,
+            second,
+            f"{made}, but it left {second.setpoint_residual_rms_m:.3g} m RMS against the "
+            f"first plan's {first.setpoint_residual_rms_m:.3g} m: the first plan is kept",
         )
-    return FiguringPlan(
-        plan=plan,
-        solution=solution,
-        first_solution=first_solution,
-        feed=feed,
-        first_pass=first,
-        corrected_pass=second,
-        correction=(
-            f"{made}: the residual at the setpoint force went from "
-            f"{first.setpoint_residual_rms_m:.3g} to {second.setpoint_residual_rms_m:.3g} m RMS"
-        ),
-        solved=solved,
-        runtime_s=timings,
+    return result(
+        solution,
+        second,
+        f"{made}: the residual at the setpoint force went from "
+        f"{first.setpoint_residual_rms_m:.3g} to {second.setpoint_residual_rms_m:.3g} m RMS",
     )
