@@ -35,8 +35,7 @@ import numpy as np  # noqa: E402
 from scipy.optimize import lsq_linear  # noqa: E402
 
 from process.figuring.dwell_solver import build_dwell_problem, solve_dwell  # noqa: E402
-from process.figuring.readers import RawSurface  # noqa: E402
-from process.figuring.surface_map import PlacedSurface, grid_axis  # noqa: E402
+from process.figuring.surface_map import PlacedSurface  # noqa: E402
 from process.figuring.tif import compute_preston_tif  # noqa: E402
 from process.removal import PlanetaryHead  # noqa: E402
 
@@ -48,36 +47,26 @@ TAU_MIN = 4000.0  # 5 mm pitch at 50 mm/s [s/m^2]
 def synthetic_surface(radius_m: float, step_m: float, seed: int, tif_radius_m: float):
     """Astigmatism, coma, spherical (~20 nm RMS) and a 60-100 mm ripple (~2 nm) on a disc."""
     rng = np.random.default_rng(seed)
-    axis = grid_axis(radius_m + tif_radius_m + 2 * step_m, step_m)
-    u, v = np.meshgrid(axis, axis, indexing="ij")
-    x, y = u / radius_m, v / radius_m
-    r2 = x * x + y * y
     a = rng.normal(0.0, 1.0, 4) * 20e-9
     period, angle = rng.uniform(0.06, 0.1), rng.uniform(0, np.pi)
-    z = (
-        a[0] * (x * x - y * y)
-        + a[1] * 2 * x * y
-        + a[2] * (3 * r2 - 2) * x
-        + a[3] * (6 * r2 * r2 - 6 * r2 + 1)
-        + 3e-9 * np.cos(2 * np.pi * (u * np.cos(angle) + v * np.sin(angle)) / period)
-    )
-    aperture = np.hypot(u, v) <= radius_m
-    raw = RawSurface(
-        heights_m=np.zeros((2, 2)),
-        pixel_size_m=step_m,
-        file_units="m",
+
+    def error(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        x, y = u / radius_m, v / radius_m
+        r2 = x * x + y * y
+        return (
+            a[0] * (x * x - y * y)
+            + a[1] * 2 * x * y
+            + a[2] * (3 * r2 - 2) * x
+            + a[3] * (6 * r2 * r2 - 6 * r2 + 1)
+            + 3e-9 * np.cos(2 * np.pi * (u * np.cos(angle) + v * np.sin(angle)) / period)
+        )
+
+    return PlacedSurface.on_disc(
+        error,
+        radius_m=radius_m,
+        half_width_m=radius_m + tif_radius_m + 2 * step_m,
+        step_m=step_m,
         file_format="-",
-        source="synthetic",
-    )
-    return PlacedSurface(
-        u_m=axis,
-        v_m=axis.copy(),
-        error_m=np.where(aperture, z, np.nan),
-        aperture=aperture,
-        removed_terms={},
-        filled_nodes=0,
-        raw=raw,
-        pixel_size_m=step_m,
     )
 
 

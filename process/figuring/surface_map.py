@@ -16,6 +16,7 @@ A node is valid where its four surrounding pixels are.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -106,6 +107,44 @@ class PlacedSurface:
     filled_nodes: int
     raw: RawSurface
     pixel_size_m: float
+
+    @classmethod
+    def on_disc(
+        cls,
+        error: Callable[[FloatArray, FloatArray], FloatArray],
+        *,
+        radius_m: float,
+        half_width_m: float,
+        step_m: float,
+        removed_terms: dict[str, float] | None = None,
+        file_format: str = "synthetic",
+        source: str = "synthetic",
+    ) -> PlacedSurface:
+        """A surface given as a function of (u, v) [m] on a clear aperture of `radius_m`.
+
+        The grid is `grid_axis(half_width_m, step_m)` on both axes; NaN outside the aperture.
+        For tests, benchmarks and synthetic studies (no file was read).
+        """
+        axis = grid_axis(half_width_m, step_m)
+        u, v = np.meshgrid(axis, axis, indexing="ij")
+        aperture = np.hypot(u, v) <= radius_m
+        raw = RawSurface(
+            heights_m=np.zeros((2, 2)),
+            pixel_size_m=step_m,
+            file_units="m",
+            file_format=file_format,
+            source=source,
+        )
+        return cls(
+            u_m=axis,
+            v_m=axis.copy(),
+            error_m=np.where(aperture, error(u, v), np.nan),
+            aperture=aperture,
+            removed_terms=dict(removed_terms or {}),
+            filled_nodes=0,
+            raw=raw,
+            pixel_size_m=step_m,
+        )
 
     @property
     def step_m(self) -> float:

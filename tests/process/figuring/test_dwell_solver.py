@@ -15,8 +15,7 @@ from process.figuring.dwell_solver import (
     solve_dwell,
 )
 from process.figuring.exceptions import DwellError
-from process.figuring.readers import RawSurface
-from process.figuring.surface_map import PlacedSurface, grid_axis
+from process.figuring.surface_map import PlacedSurface
 from process.figuring.tif import compute_preston_tif
 from process.removal import PlanetaryHead
 
@@ -27,21 +26,8 @@ TIF = compute_preston_tif(PlanetaryHead.from_rpm(0.02, 60.0, 300.0, 0.01), 1e-13
 
 
 def _surface(error_function, radius: float = RADIUS, margin: float = 2 * H) -> PlacedSurface:
-    axis = grid_axis(radius + TIF.radius_m + margin, H)
-    u, v = np.meshgrid(axis, axis, indexing="ij")
-    aperture = np.hypot(u, v) <= radius
-    raw = RawSurface(
-        heights_m=np.zeros((2, 2)), pixel_size_m=H, file_units="m", file_format="t", source="t"
-    )
-    return PlacedSurface(
-        u_m=axis,
-        v_m=axis.copy(),
-        error_m=np.where(aperture, error_function(u, v), np.nan),
-        aperture=aperture,
-        removed_terms={},
-        filled_nodes=0,
-        raw=raw,
-        pixel_size_m=H,
+    return PlacedSurface.on_disc(
+        error_function, radius_m=radius, half_width_m=radius + TIF.radius_m + margin, step_m=H
     )
 
 
@@ -161,26 +147,11 @@ def _coarse_surface(seed: int) -> PlacedSurface:
     """A 40 mm aperture at 4 mm (950 dwell nodes: lsq_linear takes ~1 s)."""
     rng = np.random.default_rng(seed)
     a = rng.normal(size=3) * 2e-8
-    axis = grid_axis(RADIUS + TIF_COARSE.radius_m + 2 * H_COARSE, H_COARSE)
-    u, v = np.meshgrid(axis, axis, indexing="ij")
-    aperture = np.hypot(u, v) <= RADIUS
-    z = (a[0] * (u * u - v * v) + a[1] * u * v) / RADIUS**2 + a[2] * np.cos(u / 0.012)
-    raw = RawSurface(
-        heights_m=np.zeros((2, 2)),
-        pixel_size_m=H_COARSE,
-        file_units="m",
-        file_format="t",
-        source="t",
-    )
-    return PlacedSurface(
-        u_m=axis,
-        v_m=axis.copy(),
-        error_m=np.where(aperture, z, np.nan),
-        aperture=aperture,
-        removed_terms={},
-        filled_nodes=0,
-        raw=raw,
-        pixel_size_m=H_COARSE,
+    return PlacedSurface.on_disc(
+        lambda u, v: (a[0] * (u * u - v * v) + a[1] * u * v) / RADIUS**2 + a[2] * np.cos(u / 0.012),
+        radius_m=RADIUS,
+        half_width_m=RADIUS + TIF_COARSE.radius_m + 2 * H_COARSE,
+        step_m=H_COARSE,
     )
 
 

@@ -17,9 +17,8 @@ from process.figuring.outputs import (
     write_table,
 )
 from process.figuring.prediction import predict_from_dwell
-from process.figuring.readers import RawSurface
 from process.figuring.report import build_figuring_report
-from process.figuring.surface_map import PlacedSurface, grid_axis
+from process.figuring.surface_map import PlacedSurface
 from process.figuring.tif import compute_preston_tif
 from process.removal import PlanetaryHead
 from process.report import to_plain
@@ -31,25 +30,14 @@ TIF = compute_preston_tif(PlanetaryHead.from_rpm(0.02, 60.0, 300.0, 0.01), 1e-13
 
 @pytest.fixture(scope="module")
 def solved():
-    axis = grid_axis(0.03 + TIF.radius_m + 2 * STEP, STEP)
-    u, v = np.meshgrid(axis, axis, indexing="ij")
-    aperture = np.hypot(u, v) <= 0.03
-    raw = RawSurface(
-        heights_m=np.zeros((2, 2)),
-        pixel_size_m=STEP,
-        file_units="m",
+    surface = PlacedSurface.on_disc(
+        lambda u, v: 2e-8 * (u**2 - v**2) / 0.03**2,
+        radius_m=0.03,
+        half_width_m=0.03 + TIF.radius_m + 2 * STEP,
+        step_m=STEP,
+        removed_terms={"piston": 1e-9},
         file_format="npy",
         source="x.npy",
-    )
-    surface = PlacedSurface(
-        u_m=axis,
-        v_m=axis.copy(),
-        error_m=np.where(aperture, 2e-8 * (u**2 - v**2) / 0.03**2, np.nan),
-        aperture=aperture,
-        removed_terms={"piston": 1e-9},
-        filled_nodes=0,
-        raw=raw,
-        pixel_size_m=STEP,
     )
     solution = solve_dwell(surface, TIF, force_N=10.0, min_dwell_s_per_m2=4000.0)
     return surface, solution, predict_from_dwell(surface, solution)

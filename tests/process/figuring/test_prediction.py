@@ -9,8 +9,7 @@ from scipy.interpolate import RegularGridInterpolator
 from process.figuring.dwell_solver import compute_dwell_bounds, solve_dwell
 from process.figuring.feed_profile import compute_feed_profile
 from process.figuring.prediction import predict_from_dwell, predict_from_samples
-from process.figuring.readers import RawSurface
-from process.figuring.surface_map import PlacedSurface, grid_axis
+from process.figuring.surface_map import PlacedSurface
 from process.figuring.tif import compute_preston_tif
 from process.removal import PlanetaryHead, compute_tif_radial
 
@@ -19,21 +18,8 @@ K_P = 1e-13
 
 
 def _surface(function, radius: float, step: float, tif_radius: float) -> PlacedSurface:
-    axis = grid_axis(radius + tif_radius + 2 * step, step)
-    u, v = np.meshgrid(axis, axis, indexing="ij")
-    aperture = np.hypot(u, v) <= radius
-    raw = RawSurface(
-        heights_m=np.zeros((2, 2)), pixel_size_m=step, file_units="m", file_format="t", source="t"
-    )
-    return PlacedSurface(
-        u_m=axis,
-        v_m=axis.copy(),
-        error_m=np.where(aperture, function(u, v), np.nan),
-        aperture=aperture,
-        removed_terms={},
-        filled_nodes=0,
-        raw=raw,
-        pixel_size_m=step,
+    return PlacedSurface.on_disc(
+        function, radius_m=radius, half_width_m=radius + tif_radius + 2 * step, step_m=step
     )
 
 
