@@ -19,8 +19,14 @@ never the law's estimates k_e_hat, y_e_hat. Two hooks:
 
 `observe_contact` keeps the contact state (with hysteresis) and the secant stiffness k_s the
 law is scaled with: Delta F / Delta y over the last force change of 0.5 N (after the onset),
-then 2 N, in the same sense as the motion, clamped to the stiffness range. It is measured,
-not estimated, and it plays no part in any bound.
+then 2 N, in the same sense as the motion, clamped to the stiffness range. A force change
+against the motion says the surface moved or changed its stiffness; force and position alone
+cannot tell which. If it moves on, the next secant takes the surface's travel for compression
+and comes out low (a surface receding at 2 mm/s gave 3900 N/m for 3e4: the law's gain 8x too
+high, an oscillation of 6 N). So after such a change the secant is measured in steps of
+0.5 N and falls at most by half a step, until a change in the sense of the motion: a stiffness
+that dropped is found in a few steps, a surface that moves on cannot raise the gain more
+than twice at once. It is measured, not estimated, and it plays no part in any bound.
 
 `supervise_valve` bounds the valve command so that the pressure force F_p (the observer's,
 from the measured position and force) obeys F_p' <= lambda (F_cap - F_p), F_cap the smaller
@@ -86,12 +92,15 @@ S_F_MEAN = 10  # mean force since the contact was lost [N]
 S_Y_BEFORE = 11  # piston position and force of the sample before the last in contact
 S_F_BEFORE = 12
 S_F_LAST = 13  # force at S_Y_LAST [N]
-N_STATE = 14
+S_AGAINST = 14  # 1 after a force change against the motion, until one in its sense
+N_STATE = 15
 
 EXTRAPOLATE_N = 2.0
 """A contact lost while the force fell by more than this in its last sample (a surface that
 jumped stiffer throws the piston off) is held where the last two samples put a force of the
 impact margin, not where the piston last was, deep in the stiffer surface."""
+SECANT_FALL = 0.5
+"""After a force change against the motion, a new secant is at least this share of the last."""
 
 
 def build_supervisor_parameters(
@@ -155,6 +164,7 @@ def observe_contact(p: np.ndarray, s: np.ndarray, f: float, y: float) -> bool:
         s[S_Y_ONSET], s[S_F_ONSET] = y, f
         s[S_K_SECANT] = p[P_K_START]
         s[S_SECANT_SET] = 0.0
+        s[S_AGAINST] = 0.0
     if contact:
         s[S_EVER] = 1.0
         if onset:
@@ -164,14 +174,21 @@ def observe_contact(p: np.ndarray, s: np.ndarray, f: float, y: float) -> bool:
         s[S_T_LOST] = 0.0
         # The secant over the last force change of at least `step`: the first after 0.5 N
         # (from the onset), later after 2 N. A change of force in the other sense than the
-        # motion (the surface moved) restarts it without a new value.
+        # motion (the surface moved, or its stiffness changed) restarts it without a new
+        # value; until a change in the sense of the motion, the steps are 0.5 N and the
+        # secant falls at most to SECANT_FALL of the last (see the module docstring).
         dy = y - s[S_Y_ONSET]
         df = f - s[S_F_ONSET]
-        step = 0.5 if s[S_SECANT_SET] < 0.5 else 2.0
+        against = s[S_AGAINST] > 0.5
+        step = 0.5 if s[S_SECANT_SET] < 0.5 or against else 2.0
         if abs(df) > step:
             if df * dy > 0.0:
-                s[S_K_SECANT] = min(max(df / dy, p[P_K_LOW]), p[P_K_HIGH])
+                low = max(p[P_K_LOW], SECANT_FALL * s[S_K_SECANT]) if against else p[P_K_LOW]
+                s[S_K_SECANT] = min(max(df / dy, low), p[P_K_HIGH])
                 s[S_SECANT_SET] = 1.0
+                s[S_AGAINST] = 0.0
+            else:
+                s[S_AGAINST] = 1.0
             s[S_Y_ONSET], s[S_F_ONSET] = y, f
     elif s[S_T_LOST] >= 0.0:
         if s[S_CONTACT] > 0.5:
