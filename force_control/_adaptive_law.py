@@ -10,8 +10,9 @@ filter's own layout is `_impedance_law`'s. One step:
    secant stiffness k_s the supervisor measures (F and y only, never k_e_hat),
        base' = v_s + (w_i (F_d - F) + F_d') / k_s,   v_s' = w_v w_i (F_d - F) / k_s,
    pulled towards Eq. 25's target at rate w_t by at most trust / k_s; y_f is the force-error
-   impedance filter (Eq. 16) on (F_d - F) k_ref / k_s. Out of contact the law asks to go on
-   (the supervisor sets how fast and how far).
+   impedance filter (Eq. 16) on (F_d - F) k_ref / k_s. Anti-windup: more than WINDUP_N above
+   the setpoint, a base deeper than the piston is put back to it and v_s holds. Out of
+   contact the law asks to go on (the supervisor sets how fast and how far).
 Nothing downstream (inner loop, supervisor) reads k_e_hat: a wrong estimate moves the
 reference by at most trust / k_s; it cannot change a gain or a safety bound.
 """
@@ -54,6 +55,10 @@ S_Y_I = 5  # the reference's base: the integral of the force error [m]
 S_F_PREVIOUS = 6  # setpoint of the last sample [N]
 S_V_S = 7  # the surface's velocity along the axis, as the loop sees it [m/s]
 N_STATE = 8
+
+WINDUP_N = 2.0
+"""Above the setpoint by more than this [N] (20 times the noise's rms), a base deeper than the
+piston is wound up: it is put back to the piston and v_s holds (see `adaptive_step`)."""
 
 
 def build_adaptive_parameters(
@@ -148,8 +153,17 @@ def adaptive_step(
         w, dt = p[P_INTEGRAL_W], p[P_DT]
         if p[P_LOOP_SHARE] > 0.0:
             w = min(w, p[P_LOOP_SHARE] * p[P_LOOP_NUM] / (p[P_LOOP_DEN] + k_measured))
-        v_s = s[S_V_S] + dt * p[P_VELOCITY_W] * w * e / k_measured
-        s[S_V_S] = min(max(v_s, -p[P_V_MAX]), p[P_V_MAX])
+        if e < -WINDUP_N and s[S_Y_I] > y:
+            # Pressing harder than asked with the base deeper than the piston: the surface
+            # pushed the piston back (it stiffened or rose) faster than the base retreats.
+            # The base goes back to the piston and v_s stops integrating, else both wind up
+            # while the force stands at the supervisor's cap, and the force undershoots to
+            # 0 once they unwind (a 10x stiffening on the nonlinear cylinder: 15 N at the
+            # cap for 0.2 s, then a loss of contact).
+            s[S_Y_I] = y
+        else:
+            v_s = s[S_V_S] + dt * p[P_VELOCITY_W] * w * e / k_measured
+            s[S_V_S] = min(max(v_s, -p[P_V_MAX]), p[P_V_MAX])
         base = s[S_Y_I] + dt * s[S_V_S] + (w * dt * e + f_d - s[S_F_PREVIOUS]) / k_measured
         # The estimates pull the base towards Eq. 25's target, by at most trust / k_s.
         band = p[P_TRUST_N] / k_measured
