@@ -7,7 +7,10 @@ retaken from branch h10-force's own run when its force loop (supervisor, nonline
 default) was merged: the merged branch's report and CSV files equalled h10-force's exactly;
 retaken on branch s4-force (valve compensation, 10 s hold, friction share in the force loop:
 only force figures and force.csv's force columns changed, the trajectory is identical; the
-polish's force rms fell from 0.668 to 0.440 N, its peak from 10.76 to 10.19 N).
+polish's force rms fell from 0.668 to 0.440 N, its peak from 10.76 to 10.19 N); its force
+values updated on branch s5-track (the secant's rule after a force change against the motion,
+the law's anti-windup: polish rms 0.4398 -> 0.4404 N, peak 10.1882 -> 10.1881 N; the
+trajectory is identical, the keys are the stored ones).
 Runtimes, the job's source path and the program's hash (its header names the job file) are
 left out; every other number of report.json is kept, with every 5000th trajectory and force row.
 """
