@@ -12,6 +12,11 @@ after). Also printed: the gap between one case's end and the next one's start on
 from Dask's task stream, and Dask's own cost per task measured with tasks of a fixed 20 ms busy
 wait (what any Dask program pays on this machine at this load).
 
+Overhead beyond the case's own work as its worker timed it (`runtime_s` of each case): sweep wall
+x workers / cases - mean runtime_s. The inline comparison also counts what running two
+processes at once on two cores costs each of them (shared caches and memory bandwidth, this
+process's client and scheduler): that is the machine's, not Dask's; this one is Dask's alone.
+
 CPU time per case is printed too (the workers' processes and this one, which holds the client
 and the scheduler): unlike wall time it does not depend on the other work on a shared machine,
 and gives the throughput two cores could reach if they were ours alone.
@@ -131,6 +136,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
     walls: dict[str, list[float]] = {"inline": [], "1": [], "2": []}
+    own: dict[str, list[float]] = {"1": [], "2": []}
     gaps: dict[str, list[float]] = {"1": [], "2": []}
     floor: list[float] = []
     cpu: dict[str, list[float]] = {"inline": [], "1w": [], "1c": [], "2w": [], "2c": []}
@@ -158,6 +164,7 @@ def main() -> None:
                             client, sweep, folder / f"run_{name}_{repeat}"
                         )
                     walls[name].append(result.cases_s)
+                    own[name].append(statistics.mean(r.runtime_s for r in result.results))
                     gaps[name] += _gaps(stream.data)
                     cpu[f"{name}w"].append(on_workers / args.cases)
                     cpu[f"{name}c"].append(here / args.cases)
@@ -169,18 +176,21 @@ def main() -> None:
     )
     print(
         f"{'':>10} {'wall [s]':>9} {'cases/s':>8} {'wall x workers / case [ms]':>27} "
-        f"{'overhead/case [ms]':>19} {'gap between cases [ms]':>23}"
+        f"{'overhead/case [ms]':>19} {'gap between cases [ms]':>23} "
+        f"{'beyond own work [ms]':>21}"
     )
     print(f"{'inline':>10} {n * inline:>9.2f} {1 / inline:>8.2f} {1e3 * inline:>27.1f}")
     for name in ("1", "2"):
         per_case = [w * int(name) / n for w in walls[name]]
         overhead = [p - w / n for p, w in zip(per_case, walls["inline"], strict=True)]
+        beyond = [p - o for p, o in zip(per_case, own[name], strict=True)]
         wall = statistics.median(walls[name])
         print(
             f"{name + ' worker':>10} {wall:>9.2f} {n / wall:>8.2f} "
             f"{1e3 * statistics.median(per_case):>27.1f} "
             f"{1e3 * statistics.median(overhead):>12.1f} ({1e3 * max(overhead):>4.1f}) "
-            f"{1e3 * statistics.median(gaps[name]):>15.1f} ({1e3 * max(gaps[name]):>4.1f})"
+            f"{1e3 * statistics.median(gaps[name]):>15.1f} ({1e3 * max(gaps[name]):>4.1f}) "
+            f"{1e3 * statistics.median(beyond):>14.1f} ({1e3 * max(beyond):>4.1f})"
         )
     print(
         f"Dask's own cost per task on 1 worker (tasks of 20 ms busy wait): "

@@ -19,7 +19,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from scipy.integrate import solve_ivp
 
+from force_control.pneumatic_plant import PneumaticParams
 from force_control.scenario import ForceScenario, parse_scenario
 from force_control.simulation import ForceTrace
 from force_control.supervisor import SupervisorParams
@@ -31,6 +33,7 @@ __all__ = [
     "build_scenario_table",
     "evaluate",
     "format_toml",
+    "free_mass_peak_N",
     "run_case",
 ]
 
@@ -175,6 +178,41 @@ def _tracking_cases() -> list[Case]:
     return cases
 
 
+def free_mass_peak_N(
+    k_before: float,
+    k_after: float,
+    ramp_s: float,
+    force_N: float,
+    mass_kg: float = PneumaticParams.mass_kg,
+) -> float:
+    """The least peak contact force any controller of this cylinder can reach [N].
+
+    The head rests on a surface of stiffness `k_before` with `force_N`; at t = 0 the stiffness
+    starts to change linearly to `k_after` over `ramp_s` (0: at once). The least the cylinder
+    can press is nothing: its chamber b only balances the head's weight, so the net force with
+    chamber a vented is zero and it cannot pull the head back (friction would only resist the
+    head's retreat). This integrates that best case, a free mass pushed back by the surface
+    alone, M y'' = -k(t) max(y, 0) from y(0) = force_N / k_before at rest, and returns the
+    peak of k(t) y(t) (and of `force_N`, the force before the change). A stiffening whose
+    free-mass peak exceeds the limit cannot be held under it by any command: it is judged by
+    how fast it is back under the limit instead.
+    """
+    y0 = force_N / k_before
+
+    def stiffness(t: float) -> float:
+        return k_after if t >= ramp_s else k_before + (k_after - k_before) * t / ramp_s
+
+    def rates(t: float, state: np.ndarray) -> list[float]:
+        return [state[1], -stiffness(t) * max(state[0], 0.0) / mass_kg]
+
+    half_period = math.pi * math.sqrt(mass_kg / min(k_before, k_after))
+    end = ramp_s + half_period
+    step = min(half_period, max(ramp_s, half_period)) / 2000.0
+    solution = solve_ivp(rates, (0.0, end), [y0, 0.0], max_step=step, rtol=1e-9, atol=1e-12)
+    forces = [stiffness(t) * max(y, 0.0) for t, y in zip(solution.t, solution.y[0], strict=True)]
+    return float(max(force_N, *forces))
+
+
 def _stiffness_cases() -> list[Case]:
     cases = []
     for factor in (10.0, 0.1, 100.0, 0.01):
@@ -195,18 +233,26 @@ def _stiffness_cases() -> list[Case]:
                         stiffness_interpolation="linear" if ramp else "previous",
                     )
                     big = factor in (100.0, 0.01)
+                    # Avoidable when a free mass (the least any command can press) stays under
+                    # the limit: the limit must hold. Else: back under it within 50 ms.
+                    avoidable = free_mass_peak_N(k_e, k_after, ramp, f_d) <= LIMIT_N
 
                     def judge(
-                        tr: ForceTrace, f_d: float = f_d, big: bool = big, ramp: float = ramp
+                        tr: ForceTrace,
+                        f_d: float = f_d,
+                        big: bool = big,
+                        avoidable: bool = avoidable,
                     ) -> list[Target]:
                         t = tr.t_s
                         settle = _settle(t, tr.f_contact_N, tr.f_desired_N, 2.0, 0.5)
                         end = t >= t[-1] - 0.5
                         lost = float(np.count_nonzero(tr.f_contact_N[end] <= 0.0)) * tr.t_s[1]
                         targets = [Target("settle ±0.5 N [s]", settle, 1.0 if big else 0.5)]
-                        if ramp:  # avoidable: the limit must hold
+                        if avoidable:
                             peak = float(np.max(tr.f_contact_N))
                             targets.append(Target("peak [N]", peak, LIMIT_N))
+                        else:
+                            targets.append(_back_under(tr, 2.0))
                         if big:
                             targets.append(Target("out of contact, last 0.5 s [s]", lost, 0.0))
                         return targets
@@ -295,6 +341,14 @@ def _sensor_cases() -> list[Case]:
     return cases
 
 
+def _back_under(trace: ForceTrace, start: float) -> Target:
+    """From `start` to the last sample above the limit (the issue: within 50 ms, and stay)."""
+    t, f = trace.t_s, trace.f_contact_N
+    above = np.flatnonzero((f > LIMIT_N) & (t >= start))
+    last = float(t[above[-1]] - start) if above.size else 0.0
+    return Target("back under the limit [s]", last, 0.05)
+
+
 def _safety_cases() -> list[Case]:
     cases = []
     for k_e in (3000.0, 3.0e4, 3.0e5):
@@ -311,10 +365,7 @@ def _safety_cases() -> list[Case]:
         )
 
         def judge_jump(tr: ForceTrace) -> list[Target]:
-            t, f = tr.t_s, tr.f_contact_N
-            above = np.flatnonzero((f > LIMIT_N) & (t >= 2.0))
-            last = float(t[above[-1]] - 2.0) if above.size else 0.0
-            return [Target("back under the limit [s]", last, 0.05)]
+            return [_back_under(tr, 2.0)]
 
         cases.append(
             Case("jump above the limit", f"x{factor:g} at k_e {k_e:g}, F_d 10", table, judge_jump)

@@ -15,7 +15,15 @@ from pathlib import Path
 import pytest
 
 from force_control import load_scenario
-from force_control.situations import Case, Target, build_cases, build_scenario_table, format_toml
+from force_control.situations import (
+    Case,
+    Target,
+    build_cases,
+    build_scenario,
+    build_scenario_table,
+    format_toml,
+    free_mass_peak_N,
+)
 
 SEEDS = (0, 1, 2, 3, 4)
 PLANTS = ("stated", "nonlinear")
@@ -38,8 +46,6 @@ KNOWN_FAILURES: dict[str, dict[tuple[str, str, str], float]] = {
         ("hold", "k_e 300000, F_d 2, k0 1e+06", "settle ±0.5 N [s]"): math.inf,
         ("hold", "k_e 300000, F_d 2, k0 1e+06", "abs sse [N]"): 0.452,
         ("stiffness change", "x10 at k_e 30000, F_d 10, over 50 ms", "settle ±0.5 N [s]"): 0.592,
-        ("stiffness change", "x100 at k_e 3000, F_d 4, over 50 ms", "peak [N]"): 59.5,
-        ("stiffness change", "x100 at k_e 3000, F_d 10, over 50 ms", "peak [N]"): 147,
         ("moving surface", "receding 2 mm/s, k_e 30000", "max abs error [N]"): 6.1,
         ("moving surface", "receding 5 mm/s, k_e 30000", "max abs error [N]"): 5.89,
         ("moving surface", "approaching 5 mm/s, k_e 30000", "max abs error [N]"): 10,
@@ -76,8 +82,6 @@ KNOWN_FAILURES: dict[str, dict[tuple[str, str, str], float]] = {
         ("stiffness change", "x10 at k_e 30000, F_d 10, over 0 ms", "settle ±0.5 N [s]"): 0.567,
         ("stiffness change", "x10 at k_e 30000, F_d 10, over 50 ms", "settle ±0.5 N [s]"): 1,
         ("stiffness change", "x0.1 at k_e 30000, F_d 10, over 0 ms", "settle ±0.5 N [s]"): 0.811,
-        ("stiffness change", "x100 at k_e 3000, F_d 4, over 50 ms", "peak [N]"): 60.7,
-        ("stiffness change", "x100 at k_e 3000, F_d 10, over 50 ms", "peak [N]"): 148,
         ("lift-off", "0.5 s at k_e 100000, back 0 mm deeper", "settle ±0.5 N [s]"): 2.92,
         ("lift-off", "10 s at k_e 100000, back 0 mm deeper", "peak - F_d [N]"): 5.03,
         ("lift-off", "10 s at k_e 100000, back 0 mm deeper", "settle ±0.5 N [s]"): 1.98,
@@ -123,3 +127,37 @@ def test_situation_meets_its_targets(situation: str, plant: str, tmp_path: Path)
     now_met = sorted(set(known) - set(failing))
     assert not unexpected, f"targets missed: {unexpected}"
     assert not now_met, f"targets now met (update KNOWN_FAILURES and the README): {now_met}"
+
+
+def test_free_mass_bound_has_the_closed_form_of_an_instant_change() -> None:
+    # At once: the compression cannot change in no time, so the peak is k_after y(0).
+    assert free_mass_peak_N(3000.0, 3.0e5, 0.0, 4.0) == pytest.approx(400.0, rel=1e-9)
+    # A softening at once: the force only falls from its value before.
+    assert free_mass_peak_N(3.0e4, 3000.0, 0.0, 10.0) == pytest.approx(10.0, rel=1e-9)
+
+
+def test_free_mass_bound_agrees_with_an_independent_integration() -> None:
+    # Semi-implicit Euler at 0.1 us of the same free mass, 3000 -> 3e5 N/m over 50 ms, 10 N.
+    mass, y, v, peak, dt = 2.4, 10.0 / 3000.0, 0.0, 0.0, 1.0e-7
+    for i in range(int(0.08 / dt)):
+        k = 3000.0 + (3.0e5 - 3000.0) * min(i * dt / 0.05, 1.0)
+        v -= k * max(y, 0.0) / mass * dt
+        y += v * dt
+        peak = max(peak, k * max(y, 0.0))
+    assert free_mass_peak_N(3000.0, 3.0e5, 0.05, 10.0) == pytest.approx(peak, rel=2e-3)
+    assert peak > 50.0  # so no command keeps this stiffening under a 50 N limit
+
+
+def test_a_stiffening_is_judged_by_the_limit_exactly_when_a_free_mass_stays_under_it() -> None:
+    judged = {}
+    for case in (c for c in build_cases() if c.situation == "stiffness change"):
+        environment = case.table["environment"]
+        k, times = environment["stiffness_N_per_m"], environment["stiffness_times_s"]
+        ramp = times[2] - times[1] if len(times) == 3 else 0.0
+        bound = free_mass_peak_N(k[0], k[-1], ramp, case.table["setpoint"]["force_N"])
+        names = {t.name for t in case.judge(build_scenario(case, "stated", 0).simulate())}
+        assert ("peak [N]" in names) == (bound <= 50.0), case.name
+        assert ("back under the limit [s]" in names) == (bound > 50.0), case.name
+        judged[case.name] = "peak [N]" in names
+    assert not judged["x100 at k_e 3000, F_d 10, over 50 ms"]  # 128 N for a free mass
+    assert judged["x10 at k_e 30000, F_d 10, over 50 ms"]  # 15 N for a free mass
