@@ -17,6 +17,11 @@ x workers / cases - mean runtime_s. The inline comparison also counts what runni
 processes at once on two cores costs each of them (shared caches and memory bandwidth, this
 process's client and scheduler): that is the machine's, not Dask's; this one is Dask's alone.
 
+Marginal overhead per case: each repeat also runs the same sweep with twice the cases (the first
+half are the same cases). ((wall_2n - wall_n) x workers - (own_2n - own_n)) / n is what one more
+case costs beyond its own work; the fixed costs of a sweep (the workers waiting for the shared
+plan, the last cases running on one worker while the other is idle) cancel out of it.
+
 CPU time per case is printed too (the workers' processes and this one, which holds the client
 and the scheduler): unlike wall time it does not depend on the other work on a shared machine,
 and gives the throughput two cores could reach if they were ours alone.
@@ -137,6 +142,7 @@ def main() -> None:
     args = parser.parse_args()
     walls: dict[str, list[float]] = {"inline": [], "1": [], "2": []}
     own: dict[str, list[float]] = {"1": [], "2": []}
+    marginal: dict[str, list[float]] = {"1": [], "2": []}
     gaps: dict[str, list[float]] = {"1": [], "2": []}
     floor: list[float] = []
     cpu: dict[str, list[float]] = {"inline": [], "1w": [], "1c": [], "2w": [], "2c": []}
@@ -165,6 +171,16 @@ def main() -> None:
                         )
                     walls[name].append(result.cases_s)
                     own[name].append(statistics.mean(r.runtime_s for r in result.results))
+                    double = run_sweep(
+                        _sweep(folder, 2 * args.cases, repeat),
+                        folder / f"double_{name}_{repeat}",
+                        client=client,
+                    )
+                    extra_own = sum(r.runtime_s for r in double.results) - sum(
+                        r.runtime_s for r in result.results
+                    )
+                    extra_wall = (double.cases_s - result.cases_s) * int(name)
+                    marginal[name].append((extra_wall - extra_own) / args.cases)
                     gaps[name] += _gaps(stream.data)
                     cpu[f"{name}w"].append(on_workers / args.cases)
                     cpu[f"{name}c"].append(here / args.cases)
@@ -191,6 +207,12 @@ def main() -> None:
             f"{1e3 * statistics.median(overhead):>12.1f} ({1e3 * max(overhead):>4.1f}) "
             f"{1e3 * statistics.median(gaps[name]):>15.1f} ({1e3 * max(gaps[name]):>4.1f}) "
             f"{1e3 * statistics.median(beyond):>14.1f} ({1e3 * max(beyond):>4.1f})"
+        )
+    for name in ("1", "2"):
+        print(
+            f"marginal overhead per case, {name} worker(s): "
+            f"{1e3 * statistics.median(marginal[name]):.1f} ms "
+            f"(worst {1e3 * max(marginal[name]):.1f}; target 10 ms)"
         )
     print(
         f"Dask's own cost per task on 1 worker (tasks of 20 ms busy wait): "

@@ -217,6 +217,7 @@ def run_job(
     say(next(stages))
     clock = time.perf_counter()
     robot, path = build_robot_and_path(job)
+    shared = plan is not None and job.figuring is None  # a sweep's case: its worker shares
     figuring_plan = None
     if job.figuring is not None:  # the plan follows the dwell map: never a shared one
         figuring_plan = plan_job_figuring(job, robot, path)
@@ -260,7 +261,7 @@ def run_job(
 
     say(next(stages))
     clock = time.perf_counter()
-    removal, removal_report = _compute_removal(job, trajectory, trace, signals.f_d)
+    removal, removal_report = _compute_removal(job, trajectory, trace, signals.f_d, shared)
     figuring = (
         predict_job_figuring(job, figuring_plan, trajectory, trace) if figuring_plan else None
     )
@@ -437,9 +438,13 @@ def _real_deviation(job: Job, points_m: np.ndarray, normals: np.ndarray) -> np.n
 
 
 def _compute_removal(
-    job: Job, trajectory: Trajectory, trace: ForceTrace, desired_N: np.ndarray
+    job: Job, trajectory: Trajectory, trace: ForceTrace, desired_N: np.ndarray, shared: bool
 ) -> tuple[RemovalMap, RemovalReport]:
-    """Removal with the simulated force, and the same run at exactly the desired force."""
+    """Removal with the simulated force, and the same run at exactly the desired force.
+
+    `shared`: the plan is a sweep's shared one, so the ideal removal is the same in every case
+    of the worker that shares it (`compute_removal_map_shared`); else it is computed as is.
+    """
     tool = job.tool
     head = PlanetaryHead.from_rpm(
         tool.pad_radius_m, tool.revolution_rpm, tool.rotation_rpm, tool.eccentricity_m
@@ -450,7 +455,8 @@ def _compute_removal(
     common = {"half_width_m": half, "step_m": job.preston.grid_step_m}
     k_p = job.preston.coefficient_m2_per_N
     actual = compute_removal_map(head, k_p, uv, trace.f_contact_N, dt, **common)
-    ideal = compute_removal_map_shared(head, k_p, uv, desired_N, dt, **common)  # sweeps
+    removal = compute_removal_map_shared if shared else compute_removal_map
+    ideal = removal(head, k_p, uv, desired_N, dt, **common)
     polish = trajectory.mask("polish")
     step = job.preston.grid_step_m
     index = np.clip(

@@ -254,8 +254,8 @@ def compute_removal_map_shared(
     force = np.ascontiguousarray(force_N, dtype=np.float64)
     digest = hashlib.blake2b(digest_size=32)
     digest.update(repr((head, preston_m2_per_N, dt_s, half_width_m, step_m, uv.shape)).encode())
-    digest.update(uv.tobytes())
-    digest.update(force.tobytes())
+    digest.update(uv.data)  # the buffers themselves: no copy
+    digest.update(force.data)
     key = digest.digest()
     found = _SHARED_MAPS.get(key)
     if found is not None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from process import removal
 from process.sweep_case import CaseTask, extract_figures, plan_case, run_case
 from process.sweep_file import Sweep, SweepCase, load_sweep
 
@@ -40,9 +41,13 @@ def test_a_shared_plan_gives_the_figures_of_a_case_planned_alone(tmp_path: Path)
     shared = plan_case(sweep.cases[0].data, str(sweep.job_path))
     assert shared.error is None
     results = []
+    removal._SHARED_MAPS.clear()
     for case in sweep.cases:
+        kept = list(removal._SHARED_MAPS)
         alone = run_case(_task(sweep, case))
+        assert list(removal._SHARED_MAPS) == kept  # a job planned alone has nothing to share
         with_shared = run_case(_task(sweep, case), shared)
+        assert len(removal._SHARED_MAPS) == 1  # both cases' ideal removal: one map
         assert alone.status == with_shared.status == "ok"
         assert with_shared.shared_plan and not alone.shared_plan
         assert alone.figures == with_shared.figures
