@@ -46,6 +46,8 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 DECIMALS = (4, 4, 4, 5, 5)
 """Printed decimals of U V W [mm] and A B [deg], positions and velocities alike."""
+PRINT_SCALE = np.array([1e3, 1e3, 1e3, 180.0 / np.pi, 180.0 / np.pi]) * 10.0 ** np.array(DECIMALS)
+"""SI actuator value x this, rounded to an integer: the printed digits (`printed_actuators`)."""
 LINEARIZATION_MARGIN = 1e-3
 """The search accepts a first-order deviation up to tolerance x (1 - this), so that the exact
 re-check (whose value differs by ~1e-4 relative at 0.02 mm, ~2e-3 at 1 mm) seldom has to split
@@ -105,15 +107,13 @@ def compute_hermite(
 
 def printed_actuators(values: FloatArray) -> FloatArray:
     """Actuator values (m, rad; or m/s, rad/s) as the program prints them, back in SI."""
-    scale = np.array([1e3, 1e3, 1e3, 180.0 / np.pi, 180.0 / np.pi])
-    return _round_scaled(np.ascontiguousarray(values, dtype=float), scale, np.array(DECIMALS))
+    return _round_scaled(np.ascontiguousarray(values, dtype=float), PRINT_SCALE)
 
 
 @njit(cache=True, nogil=True)
-def _round_scaled(values, scale, decimals):
-    """round-half-even(values x scale, decimals) / scale, per column."""
+def _round_scaled(values, up):
+    """round-half-even(values x up) / up, per column."""
     out = np.empty_like(values)
-    up = scale * 10.0**decimals
     for k in range(values.shape[0]):
         for m in range(values.shape[1]):
             out[k, m] = np.rint(values[k, m] * up[m]) / up[m]
@@ -208,19 +208,24 @@ def _jacobian_at(coarse, at, k, out):
 
 
 @njit(cache=True, nogil=True)
-def _fits(pos, vel, plan, coarse, at, j0, i, j, dt, tol2, lower, upper, vmax, amax, scratch):
+def _fits(plan, speed, up, coarse, at, j0, i, j, dt, tol2, lower, upper, vmax, amax, scratch):
     """Does the cubic from sample i to j keep every sample within tolerance and limits?
 
-    The Jacobians `coarse` are at samples j0 + at (`_jacobian_at`; `jac` is scratch). Seven
-    probe samples first: a long failing candidate
+    Its ends are the printed values of samples i and j (`printed_actuators`, rounded here: only
+    the ends of a candidate are ever printed). The Jacobians `coarse` are at samples j0 + at
+    (`_jacobian_at`; `jac` is scratch). Seven probe samples first: a long failing candidate
     usually fails at its middle, so the exhaustive loop runs mostly for the ones that fit.
     """
     h = (j - i) * dt
-    c2, c3, e, jac = scratch[0, 0], scratch[0, 1], scratch[0, 2], scratch[1]
+    c2, c3, e, p0, v0 = scratch[0, 0], scratch[0, 1], scratch[0, 2], scratch[0, 3], scratch[0, 4]
+    jac = scratch[1]
     for m in range(5):
-        dp = pos[j, m] - pos[i, m]
-        c2[m] = (3.0 * dp - (2.0 * vel[i, m] + vel[j, m]) * h) / (h * h)
-        c3[m] = (-2.0 * dp + (vel[i, m] + vel[j, m]) * h) / (h * h * h)
+        p0[m] = np.rint(plan[i, m] * up[m]) / up[m]
+        v0[m] = np.rint(speed[i, m] * up[m]) / up[m]
+        dp = np.rint(plan[j, m] * up[m]) / up[m] - p0[m]
+        v1 = np.rint(speed[j, m] * up[m]) / up[m]
+        c2[m] = (3.0 * dp - (2.0 * v0[m] + v1) * h) / (h * h)
+        c3[m] = (-2.0 * dp + (v0[m] + v1) * h) / (h * h * h)
     n = j - i
     for phase in range(2):
         count = 7 if phase == 0 else n + 1
@@ -228,8 +233,8 @@ def _fits(pos, vel, plan, coarse, at, j0, i, j, dt, tol2, lower, upper, vmax, am
             k = i + (n * PROBES[c]) // 8 if phase == 0 else i + c
             t = (k - i) * dt
             for m in range(5):
-                p = pos[i, m] + vel[i, m] * t + c2[m] * t * t + c3[m] * t * t * t
-                v = vel[i, m] + 2.0 * c2[m] * t + 3.0 * c3[m] * t * t
+                p = p0[m] + v0[m] * t + c2[m] * t * t + c3[m] * t * t * t
+                v = v0[m] + 2.0 * c2[m] * t + 3.0 * c3[m] * t * t
                 a = 2.0 * c2[m] + 6.0 * c3[m] * t
                 if p < lower[m] or p > upper[m] or abs(v) > vmax[m] or abs(a) > amax[m]:
                     return False
@@ -248,19 +253,19 @@ def _fits(pos, vel, plan, coarse, at, j0, i, j, dt, tol2, lower, upper, vmax, am
 
 @njit(cache=True, nogil=True)
 def _longest_segments(
-    pos, vel, plan, coarse, at, j0, start, stop, next_mandatory, max_steps, dt, tol2,
+    plan, speed, up, coarse, at, j0, start, stop, next_mandatory, max_steps, dt, tol2,
     lower, upper, vmax, amax, out,
 ):  # fmt: skip
     """Boundaries from `start` while below `stop` into `out`; returns (count, last boundary)."""
     count = 0
     i = start
-    last = pos.shape[0] - 1
-    scratch = np.empty((2, 3, 5))  # c2, c3, error (rows of [0]), then the 3 x 5 Jacobian
+    last = plan.shape[0] - 1
+    scratch = np.empty((2, 5, 5))  # c2, c3, error, p(i), v(i) (rows of [0]); 3 x 5 Jacobian
     while i < stop and i < last:
         hi = min(i + max_steps, next_mandatory[i + 1])
         j = hi
         while j > i + 1 and not _fits(
-            pos, vel, plan, coarse, at, j0, i, j, dt, tol2, lower, upper, vmax, amax, scratch
+            plan, speed, up, coarse, at, j0, i, j, dt, tol2, lower, upper, vmax, amax, scratch
         ):
             j -= 1
         out[count] = j
@@ -292,21 +297,19 @@ def select_boundaries(
     max_steps = max(1, int(np.floor(max_segment_s / dt + 1e-9)))
     rest = find_rest(robot, trajectory)
     mandatory = find_mandatory_boundaries(robot, trajectory, force_setpoint_N, rest)
-    pos = printed_actuators(trajectory.actuators)
-    vel = printed_actuators(trajectory.actuator_velocity)
-    n = pos.shape[0]
+    n = trajectory.t_s.size
     if rule == "fixed":
         marks = np.zeros(n, dtype=bool)
         marks[::max_steps] = True
         bounds = np.flatnonzero(marks | mandatory)
     else:
-        bounds = _search(robot, trajectory, pos, vel, mandatory, max_steps, dt, tolerance_m)
-    plan = refine_boundaries(robot, trajectory, pos, vel, bounds, tolerance_m)
+        bounds = _search(robot, trajectory, mandatory, max_steps, dt, tolerance_m)
+    plan = refine_boundaries(robot, trajectory, bounds, tolerance_m)
     return dataclasses.replace(plan, rest=rest)
 
 
-def _search(robot, trajectory, pos, vel, mandatory, max_steps, dt, tolerance_m):
-    n = pos.shape[0]
+def _search(robot, trajectory, mandatory, max_steps, dt, tolerance_m):
+    n = trajectory.t_s.size
     following = np.where(mandatory, np.arange(n), n - 1)
     next_mandatory = np.minimum.accumulate(following[::-1])[::-1].astype(np.int64)
     g = robot.geometry
@@ -318,6 +321,7 @@ def _search(robot, trajectory, pos, vel, mandatory, max_steps, dt, tolerance_m):
     )
     tol2 = ((tolerance_m - PLAN_TABLE_RESOLUTION_M) * (1.0 - LINEARIZATION_MARGIN)) ** 2
     plan = np.ascontiguousarray(trajectory.actuators)
+    speed = np.ascontiguousarray(trajectory.actuator_velocity)
     parts = [np.zeros(1, dtype=np.int64)]
     i = 0
     for chunk_start in range(0, n - 1, CHUNK_SAMPLES):
@@ -329,7 +333,8 @@ def _search(robot, trajectory, pos, vel, mandatory, max_steps, dt, tolerance_m):
         at, coarse = _coarse_jacobians(robot, plan[j0:j1], trajectory.q[j0:j1], JACOBIAN_STRIDE)
         out = np.empty(j1 - j0, dtype=np.int64)
         count, i = _longest_segments(
-            pos, vel, plan, coarse, at, j0, i, chunk_stop, next_mandatory, max_steps, dt, tol2,
+            plan, speed, PRINT_SCALE, coarse, at, j0, i, chunk_stop, next_mandatory, max_steps,
+            dt, tol2,
             *limits, out,
         )  # fmt: skip
         parts.append(out[:count])
@@ -339,8 +344,6 @@ def _search(robot, trajectory, pos, vel, mandatory, max_steps, dt, tolerance_m):
 def refine_boundaries(
     robot: HybridRobot,
     trajectory: Trajectory,
-    pos: FloatArray,
-    vel: FloatArray,
     bounds: NDArray[np.intp],
     tolerance_m: float,
 ) -> SegmentPlan:
@@ -351,7 +354,7 @@ def refine_boundaries(
     """
     dt = float(trajectory.t_s[1] - trajectory.t_s[0])
     starts, ends = np.asarray(bounds[:-1]), np.asarray(bounds[1:])
-    worst = compute_segment_deviations(robot, trajectory, pos, vel, dt, starts, ends)
+    worst = compute_segment_deviations(robot, trajectory, dt, starts, ends)
     refined = 0
     budget = tolerance_m - PLAN_TABLE_RESOLUTION_M
     while True:
@@ -363,9 +366,7 @@ def refine_boundaries(
         middle = (starts[bad] + ends[bad]) // 2
         new_starts = np.concatenate([starts[bad], middle])
         new_ends = np.concatenate([middle, ends[bad]])
-        new_worst = compute_segment_deviations(
-            robot, trajectory, pos, vel, dt, new_starts, new_ends
-        )
+        new_worst = compute_segment_deviations(robot, trajectory, dt, new_starts, new_ends)
         starts = np.concatenate([starts[~bad], new_starts])
         ends = np.concatenate([ends[~bad], new_ends])
         worst = np.concatenate([worst[~bad], new_worst])
@@ -385,8 +386,6 @@ def _ramps(counts: NDArray[np.intp]) -> NDArray[np.intp]:
 def compute_segment_deviations(
     robot: HybridRobot,
     trajectory: Trajectory,
-    pos: FloatArray,
-    vel: FloatArray,
     dt: float,
     starts: NDArray[np.intp],
     ends: NDArray[np.intp],
@@ -398,7 +397,16 @@ def compute_segment_deviations(
     edges = np.concatenate([[0], np.flatnonzero(np.diff(group)) + 1, [starts.size]])
     for first, last in itertools.pairwise(edges.tolist()):
         s, e = starts[first:last], ends[first:last]
-        cubic, _, _ = sample_cubics(pos[s], vel[s], pos[e], vel[e], (e - s) * dt, e - s, 0)
+        position, speed = trajectory.actuators, trajectory.actuator_velocity
+        cubic, _, _ = sample_cubics(
+            printed_actuators(position[s]),
+            printed_actuators(speed[s]),
+            printed_actuators(position[e]),
+            printed_actuators(speed[e]),
+            (e - s) * dt,
+            e - s,
+            0,
+        )
         index = np.repeat(s, e - s + 1) + _ramps(e - s + 1)
         tips, _ = robot.compute_tip_and_axis_from_actuators(cubic, trajectory.q[index])
         deviation = np.linalg.norm(tips - trajectory.tip_position_m[index], axis=1)
