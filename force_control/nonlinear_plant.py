@@ -168,8 +168,8 @@ def _mass_flow(c: np.ndarray, area: float, upstream: float, downstream: float) -
     scale = area * upstream / math.sqrt(c[13])
     if ratio <= c[16]:
         return scale * c[17]
-    k = c[11]
-    return scale * c[18] * math.sqrt(max(ratio ** (2.0 / k) - ratio ** ((k + 1.0) / k), 0.0))
+    root = math.exp(math.log(ratio) / c[11])  # ratio^(1/k): one log and one exp, not two pows
+    return scale * c[18] * math.sqrt(max(root * root - ratio * root, 0.0))
 
 
 @njit(cache=True)
