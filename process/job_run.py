@@ -239,6 +239,8 @@ def run_job(
         plant=job.plant,
         initial_position_m=0.0,
     )
+    f_d = signals.f_d
+    del signals  # k_e, y_e and the weight are in the trace now (3 arrays of the job's length)
     timings["force_simulation"] = time.perf_counter() - clock
 
     segments = _segment_statistics(job, trajectory, trace)
@@ -261,7 +263,7 @@ def run_job(
 
     say(next(stages))
     clock = time.perf_counter()
-    removal, removal_report = _compute_removal(job, trajectory, trace, signals.f_d, shared)
+    removal, removal_report = _compute_removal(job, trajectory, trace, f_d, shared)
     figuring = (
         predict_job_figuring(job, figuring_plan, trajectory, trace) if figuring_plan else None
     )
@@ -309,7 +311,7 @@ def run_job(
         export = build_motion_program(
             robot,
             trajectory,
-            signals.f_d,
+            f_d,
             job.export,
             job_name=job.name,
             force_limit_N=job.controller.force_limit_N,
