@@ -13,18 +13,15 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import NamedTuple
 
 import numpy as np
 
 from force_control import (
     ForceTrace,
-    compute_force_error_statistics,
     compute_safety_figures,
     simulate_signals,
 )
 from planner import (
-    SEGMENTS,
     PlanResult,
     ToolPath,
     Trajectory,
@@ -44,22 +41,24 @@ from process.figuring.outputs import plot_figuring, write_dwell_csv, write_resid
 from process.figuring.tif import write_tif_csv
 from process.force_csv import write_force_csv
 from process.job import Job
+from process.job_physics import (
+    GRAVITY_M_S2,
+    ForceSignals,
+    compute_force_signals,
+    compute_job_removal,
+    compute_segment_statistics,
+    first_time,
+    real_deviation,
+)
 from process.motion_program import build_motion_program
 from process.plots import plot_force, plot_removal, plot_trajectory
 from process.removal import (
-    PlanetaryHead,
     RemovalMap,
-    compute_removal_map,
-    compute_removal_map_shared,
 )
 from process.report import (
-    ForceErrorEffect,
     ForceReport,
     JobReport,
-    RemovalReport,
     RunChecks,
-    SegmentForceReport,
-    TifReport,
     build_program_report,
     write_report,
 )
@@ -79,10 +78,6 @@ __all__ = [
     "plan_job",
     "run_job",
 ]
-
-GRAVITY_M_S2 = 9.81
-OUT_OF_REACH_M = 1.0
-"""y_e where the tool axis misses the real surface: out of the piston's reach [m]."""
 
 Progress = Callable[[str], None]
 
@@ -111,68 +106,6 @@ class JobResult:
     def passed(self) -> bool:
         """All checks of the run held (force bound, limits, program tolerance if exported)."""
         return all(check is not False for check in dataclasses.astuple(self.report.checks))
-
-
-class ForceSignals(NamedTuple):
-    """The force loop's inputs at every servo sample.
-
-    Attributes:
-        f_d: Force setpoint [N] (0 off the polishing segment).
-        k_e: Contact stiffness under the pad [N/m].
-        y_e: Surface position along the piston [m].
-        disturbance: Weight change along the tool axis [N].
-    """
-
-    f_d: np.ndarray
-    k_e: np.ndarray
-    y_e: np.ndarray
-    disturbance: np.ndarray
-
-
-def compute_force_signals(job: Job, path: ToolPath, trajectory: Trajectory) -> ForceSignals:
-    """F_d, k_e, y_e and the weight disturbance at every servo sample of the trajectory.
-
-    y_e: the real surface's distance along the tool axis from the planned tip, plus the
-    piston position at which the planned tip touches the nominal surface. k_e: the stiffness
-    map averaged over the pad at the tip's (u, v). The weight: chamber b balances the head
-    with the tool vertical; tilted by theta, M g (cos theta - 1) less pushes along the axis.
-    """
-    real = job.surface.real_workpiece(job.workpiece)
-    delta = real.intersect(trajectory.tip_position_m, trajectory.tool_axis)
-    m = job.workpiece.placement.matrix
-    local = (trajectory.tip_position_m - m[:3, 3]) @ m[:3, :3]
-    # A proud surface is met earlier along the axis (the form error is small: along the normal
-    # and along the axis are the same to second order).
-    delta = delta - job.surface.form_error_at(local[:, :2], job.workpiece.aperture_radius_m)
-    y_e = np.where(np.isnan(delta), OUT_OF_REACH_M, job.nominal_piston_m + delta)
-    k_e = job.surface.stiffness_at(local[:, :2], job.tool.pad_radius_m)
-    polish = trajectory.mask("polish")
-    index = np.clip(np.searchsorted(job.force_s_m, trajectory.s_m, side="right") - 1, 0, None)
-    f_d = np.where(polish, job.force_N[index], 0.0)
-    weight = job.controller.model.mass_kg * GRAVITY_M_S2
-    cos_tilt = -trajectory.tool_axis[:, 2]
-    return ForceSignals(f_d, k_e, y_e, weight * (cos_tilt - 1.0))
-
-
-def _segment_statistics(
-    job: Job, trajectory: Trajectory, trace: ForceTrace
-) -> dict[str, SegmentForceReport]:
-    stats = {}
-    dt = job.controller.dt_s
-    for name in SEGMENTS:
-        mask = trajectory.mask(name) & (trace.f_contact_N > 0.0)
-        if name == "polish":
-            mask = trajectory.mask(name)
-        s = compute_force_error_statistics(
-            trace.f_contact_N[mask],
-            trace.f_desired_N[mask],
-            dt,
-            force_limit_N=job.controller.force_limit_N,
-        )
-        stats[name] = SegmentForceReport(
-            segment=name, statistics=s, samples=int(np.count_nonzero(mask))
-        )
-    return stats
 
 
 def build_robot_and_path(job: Job) -> tuple[HybridRobot, ToolPath]:
@@ -243,14 +176,14 @@ def run_job(
     del signals  # k_e, y_e and the weight are in the trace now (3 arrays of the job's length)
     timings["force_simulation"] = time.perf_counter() - clock
 
-    segments = _segment_statistics(job, trajectory, trace)
+    segments = compute_segment_statistics(job, trajectory, trace)
     peak = float(np.max(trace.f_contact_N))
     force = ForceReport(
         per_segment=segments,
         peak_N=peak,
         force_limit_N=job.controller.force_limit_N,
         safety_margin_N=job.controller.force_limit_N - peak,
-        first_contact_s=_first_time(trace.t_s, trace.f_contact_N > 0.0),
+        first_contact_s=first_time(trace.t_s, trace.f_contact_N > 0.0),
         plant=type(job.plant).__name__,
         safety=compute_safety_figures(
             trace.f_contact_N,
@@ -263,7 +196,7 @@ def run_job(
 
     say(next(stages))
     clock = time.perf_counter()
-    removal, removal_report = _compute_removal(job, trajectory, trace, f_d, shared)
+    removal, removal_report = compute_job_removal(job, trajectory, trace, f_d, shared)
     figuring = (
         predict_job_figuring(job, figuring_plan, trajectory, trace) if figuring_plan else None
     )
@@ -326,7 +259,7 @@ def run_job(
             trace.f_contact_N,
             trace.f_desired_N,
             job.workpiece,
-            real_surface_deviation=lambda points, normals: _real_deviation(job, points, normals),
+            real_surface_deviation=lambda points, normals: real_deviation(job, points, normals),
             exaggeration=job.preview_form_exaggeration,
         )
         if figuring is not None and job.figuring is not None:
@@ -431,65 +364,6 @@ def _write_plots(
         )
 
 
-def _real_deviation(job: Job, points_m: np.ndarray, normals: np.ndarray) -> np.ndarray:
-    """How far the real surface stands proud of the nominal one at nominal points [m]."""
-    real = job.surface.real_workpiece(job.workpiece)
-    along_inward = real.intersect(points_m, -normals)
-    form = job.surface.form_error_at(local_uv(job, points_m), job.workpiece.aperture_radius_m)
-    return -along_inward + form
-
-
-def _compute_removal(
-    job: Job, trajectory: Trajectory, trace: ForceTrace, desired_N: np.ndarray, shared: bool
-) -> tuple[RemovalMap, RemovalReport]:
-    """Removal with the simulated force, and the same run at exactly the desired force.
-
-    `shared`: the plan is a sweep's shared one, so the ideal removal is the same in every case
-    of the worker that shares it (`compute_removal_map_shared`); else it is computed as is.
-    """
-    tool = job.tool
-    head = PlanetaryHead.from_rpm(
-        tool.pad_radius_m, tool.revolution_rpm, tool.rotation_rpm, tool.eccentricity_m
-    )
-    uv = local_uv(job, trajectory.tip_position_m)
-    half = job.workpiece.aperture_radius_m + head.reach_m
-    dt = job.controller.dt_s
-    common = {"half_width_m": half, "step_m": job.preston.grid_step_m}
-    k_p = job.preston.coefficient_m2_per_N
-    actual = compute_removal_map(head, k_p, uv, trace.f_contact_N, dt, **common)
-    removal = compute_removal_map_shared if shared else compute_removal_map
-    ideal = removal(head, k_p, uv, desired_N, dt, **common)
-    polish = trajectory.mask("polish")
-    step = job.preston.grid_step_m
-    index = np.clip(
-        np.round((uv[polish] - actual.u_m[0]) / step).astype(int), 0, actual.u_m.size - 1
-    )
-    along = actual.depth_m[index[:, 0], index[:, 1]]
-    along_ideal = ideal.depth_m[index[:, 0], index[:, 1]]
-    difference = actual.depth_m - ideal.depth_m
-    return actual, RemovalReport(
-        peak_depth_m=float(np.max(actual.depth_m)),
-        mean_depth_along_path_m=float(np.mean(along)),
-        min_depth_along_path_m=float(np.min(along)),
-        max_depth_along_path_m=float(np.max(along)),
-        ideal_mean_depth_along_path_m=float(np.mean(along_ideal)),
-        force_error_effect=ForceErrorEffect(
-            max_abs_depth_difference_m=float(np.max(np.abs(difference))),
-            relative_rms_along_path=float(
-                np.sqrt(np.mean((along - along_ideal) ** 2)) / max(np.mean(along_ideal), 1e-30)
-            ),
-        ),
-        tif=TifReport(
-            pad_radius_m=head.pad_radius_m,
-            eccentricity_m=head.eccentricity_m,
-            revolution_rad_s=head.revolution_rad_s,
-            rotation_rad_s=head.rotation_rad_s,
-            preston_m2_per_N=k_p,
-        ),
-        grid_step_m=step,
-    )
-
-
 def _write_removal_csv(path: Path, removal: RemovalMap, radius_m: float) -> None:
     u, v = np.meshgrid(removal.u_m, removal.v_m, indexing="ij")
     inside = np.hypot(u, v) <= radius_m
@@ -499,8 +373,3 @@ def _write_removal_csv(path: Path, removal: RemovalMap, radius_m: float) -> None
         [u[inside], v[inside], removal.depth_m[inside]],
         ("%.4f", "%.4f", "%.6e"),
     )
-
-
-def _first_time(t: np.ndarray, mask: np.ndarray) -> float | None:
-    hits = np.flatnonzero(mask)
-    return float(t[hits[0]]) if hits.size else None
