@@ -23,10 +23,10 @@ then 2 N, in the same sense as the motion, clamped to the stiffness range. A for
 against the motion says the surface moved or changed its stiffness; force and position alone
 cannot tell which. If it moves on, the next secant takes the surface's travel for compression
 and comes out low (a surface receding at 2 mm/s gave 3900 N/m for 3e4: the law's gain 8x too
-high, an oscillation of 6 N). So after such a change the secant is measured in steps of
-0.5 N and falls at most by half a step, until a change in the sense of the motion: a stiffness
-that dropped is found in a few steps, a surface that moves on cannot raise the gain more
-than twice at once. It is measured, not estimated, and it plays no part in any bound.
+high, an oscillation of 6 N). So the next secant after such a change is taken over 0.5 N and
+is at least half the last one: a stiffness that dropped is found in two windows, a surface
+that moves on cannot raise the gain more than twice at once. It is measured, not estimated,
+and it plays no part in any bound.
 
 `supervise_valve` bounds the valve command so that the pressure force F_p (the observer's,
 from the measured position and force) obeys F_p' <= lambda (F_cap - F_p), F_cap the smaller
@@ -175,8 +175,8 @@ def observe_contact(p: np.ndarray, s: np.ndarray, f: float, y: float) -> bool:
         # The secant over the last force change of at least `step`: the first after 0.5 N
         # (from the onset), later after 2 N. A change of force in the other sense than the
         # motion (the surface moved, or its stiffness changed) restarts it without a new
-        # value; until a change in the sense of the motion, the steps are 0.5 N and the
-        # secant falls at most to SECANT_FALL of the last (see the module docstring).
+        # value; the next window is then 0.5 N and its secant at least SECANT_FALL of the
+        # last (see the module docstring).
         dy = y - s[S_Y_ONSET]
         df = f - s[S_F_ONSET]
         against = s[S_AGAINST] > 0.5
