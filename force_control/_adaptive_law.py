@@ -11,8 +11,9 @@ filter's own layout is `_impedance_law`'s. One step:
        base' = v_s + (w_i (F_d - F) + F_d') / k_s,   v_s' = w_v w_i (F_d - F) / k_s,
    pulled towards Eq. 25's target at rate w_t by at most trust / k_s; y_f is the force-error
    impedance filter (Eq. 16) on (F_d - F) k_ref / k_s. Anti-windup: more than WINDUP_N above
-   the setpoint, a base deeper than the piston is put back to it and v_s holds. Out of
-   contact the law asks to go on (the supervisor sets how fast and how far).
+   the setpoint, a base deeper than the piston is put back to it and v_s holds; v_s integrates
+   only errors within VELOCITY_BAND_N. Out of contact the law asks to go on (the supervisor
+   sets how fast and how far).
 Nothing downstream (inner loop, supervisor) reads k_e_hat: a wrong estimate moves the
 reference by at most trust / k_s; it cannot change a gain or a safety bound.
 """
@@ -59,6 +60,10 @@ N_STATE = 8
 WINDUP_N = 2.0
 """Above the setpoint by more than this [N] (20 times the noise's rms), a base deeper than the
 piston is wound up: it is put back to the piston and v_s holds (see `adaptive_step`)."""
+VELOCITY_BAND_N = 5.0
+"""v_s integrates the force error only while it is within this [N]: integrating a larger one (a
+10x stiffness drop loads 9 N over 3 mm) wound v_s to its bound and the force overshot 1.8 N,
+then crept back; 3-4 N lost holds at 3e5 N/m, 5 N lost none."""
 
 
 def build_adaptive_parameters(
@@ -161,7 +166,9 @@ def adaptive_step(
             # 0 once they unwind (a 10x stiffening on the nonlinear cylinder: 15 N at the
             # cap for 0.2 s, then a loss of contact).
             s[S_Y_I] = y
-        else:
+        elif abs(e) < VELOCITY_BAND_N:
+            # v_s follows a surface that moves; a larger error is a transient (a loading, a
+            # change of stiffness) that the proportional path takes.
             v_s = s[S_V_S] + dt * p[P_VELOCITY_W] * w * e / k_measured
             s[S_V_S] = min(max(v_s, -p[P_V_MAX]), p[P_V_MAX])
         base = s[S_Y_I] + dt * s[S_V_S] + (w * dt * e + f_d - s[S_F_PREVIOUS]) / k_measured

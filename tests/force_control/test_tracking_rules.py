@@ -80,6 +80,13 @@ def test_pressing_too_hard_with_the_base_ahead_of_the_piston_unwinds_the_law() -
     normal = _adaptive_step(11.0, y, y + 0.2e-3, -1.0e-3)
     assert normal[ada.S_V_S] < -1.0e-3
     assert normal[ada.S_Y_I] > y + 0.19e-3
-    # Base behind the piston: nothing to unwind.
-    behind = _adaptive_step(15.0, y, y - 0.1e-3, -1.0e-3)
+    # Base behind the piston: nothing to unwind, v_s integrates the 4 N.
+    behind = _adaptive_step(14.0, y, y - 0.1e-3, -1.0e-3)
     assert behind[ada.S_V_S] < -1.0e-3
+
+
+def test_the_surface_velocity_integrates_only_errors_within_its_band() -> None:
+    y = 0.00205
+    assert _adaptive_step(6.0, y, y, 0.0)[ada.S_V_S] > 0.0  # 4 N under F_d
+    assert _adaptive_step(1.0, y, y, 0.0)[ada.S_V_S] == 0.0  # 9 N under: a transient
+    assert _adaptive_step(1.0, y, y, 0.0)[ada.S_Y_I] > y  # which the proportional path takes
