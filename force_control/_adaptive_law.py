@@ -117,6 +117,7 @@ def adaptive_step(
     pi: np.ndarray,
     si: np.ndarray,
     f_d: float,
+    f_lagged: float,
     f: float,
     y: float,
     contact: bool,
@@ -128,6 +129,8 @@ def adaptive_step(
 
     `k_measured` is the supervisor's secant stiffness [N/m], a measurement: it scales the
     force error wherever it moves the reference, so that no gain depends on k_e_hat.
+    The error is taken against `f_lagged`, the setpoint lagged as the sensor lags the force
+    (f_d without a lag); the setpoint's change is fed forward from f_d.
     """
     if contact:
         estimator_step(p, s, f, y, onset)
@@ -141,7 +144,7 @@ def adaptive_step(
         si[imp.S_Y_F] = 0.0
         si[imp.S_V_F] = 0.0
         s[S_F_PREVIOUS] = f_d
-    e = f_d - f
+    e = f_lagged - f
     if contact:
         # Type-2 loop: the base moves at the surface's velocity v_s (integrated from the force
         # error) plus w_i times the normalised error, plus the setpoint's own change.

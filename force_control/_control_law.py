@@ -14,6 +14,11 @@ to the machine would run reads part by part:
 P_inner) and the same for the states. Everything is scalar code on float arrays: nothing is
 allocated per step, and it compiles with numba.
 
+Sensor lag: the law compares the force with the setpoint lagged as the sensor lags the force (its
+low-pass and sample-and-hold as one first-order lag), and feeds the setpoint's own change
+forward unlagged: a lagged measurement of a well-fed step then shows no error to correct (the
+loop would otherwise push on the lag and overshoot).
+
 Setpoint shaping: a jump of F_d (more than `P_JUMP` in one sample) is replaced by a critically
 damped second-order transition of bandwidth w; between jumps the setpoint passes unchanged,
 so ramps and sines are fed forward without the lag a shaping filter would add.
@@ -35,14 +40,16 @@ P_F_MAX = 2  # setpoint clip [N]
 P_SHAPE_W = 3  # [rad/s]; 0: no shaping
 P_JUMP = 4  # a setpoint change larger than this in one sample is a step [N]
 P_ADAPTIVE = 5  # 1: the adaptive law, 0: the ordinary one
-N_PARAMS = 6
+P_LAG = 6  # the sensor's lag as a first-order coefficient per sample (1: none)
+N_PARAMS = 7
 
 S_F_FILT = 0
 S_RESIDUAL = 1  # shaped setpoint = F_d + residual
 S_D_RESIDUAL = 2
 S_F_D_PREVIOUS = 3
 S_F_S = 4  # the shaped setpoint of the last sample
-N_STATE = 5
+S_F_LAGGED = 5  # that setpoint lagged as the sensor lags the force [N]
+N_STATE = 6
 
 # row layout of a simulation's output
 OUT_F_TRUE, OUT_F_MEAS, OUT_Y, OUT_U, OUT_K_HAT, OUT_Y_HAT, OUT_Y_R, OUT_Y_0, OUT_F_S = range(9)
@@ -71,6 +78,10 @@ def front_step(p: np.ndarray, s: np.ndarray, f_measured: float, f_desired: float
         s[S_RESIDUAL] += dt * s[S_D_RESIDUAL]
         f_d = min(max(f_d + s[S_RESIDUAL], 0.0), p[P_F_MAX])
     s[S_F_S] = f_d
+    if p[P_LAG] < 1.0:
+        s[S_F_LAGGED] += p[P_LAG] * (f_d - s[S_F_LAGGED])
+    else:
+        s[S_F_LAGGED] = f_d
     return f_d
 
 
@@ -83,6 +94,7 @@ def controller_step(
     sf, si, sa, ss, sl = states
     f_d = front_step(pf, sf, f_measured, f_desired)
     f = sf[S_F_FILT]
+    first = ss[sup.S_EVER] < 0.5
     onset = sup.observe_contact(ps, ss, f, y)
     contact = ss[sup.S_CONTACT] > 0.5
     if onset and pf[P_ADAPTIVE] > 0.5 and pf[P_SHAPE_W] > 0.0:
@@ -92,9 +104,16 @@ def controller_step(
         sf[S_D_RESIDUAL] = 0.0
         f_d = raw + sf[S_RESIDUAL]
         sf[S_F_S] = f_d
+        sf[S_F_LAGGED] = f_d
     if pf[P_ADAPTIVE] > 0.5:
         k_s = ss[sup.S_K_SECANT]
-        y_r = ada.adaptive_step(pa, sa, pi, si, f_d, f, y, contact, onset, ss[sup.S_Y_R], k_s)
+        # At the first contact the law starts from the piston, not from where the approach's
+        # reference ran ahead of it (the position loop's lag 3 v / p: 45 um at 3 mm/s, 13 N on
+        # 3e5 N/m); at a re-contact from the reference held during the loss.
+        start = y if onset and first else ss[sup.S_Y_R]
+        y_r = ada.adaptive_step(
+            pa, sa, pi, si, f_d, sf[S_F_LAGGED], f, y, contact, onset, start, k_s
+        )
         target = sa[ada.S_Y_I]
     else:
         y_r = imp.impedance_step(pi, si, f_d, f)

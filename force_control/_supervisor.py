@@ -86,7 +86,8 @@ S_F_MEAN = 10  # mean force since the contact was lost [N]
 S_Y_BEFORE = 11  # piston position and force of the sample before the last in contact
 S_F_BEFORE = 12
 S_F_LAST = 13  # force at S_Y_LAST [N]
-N_STATE = 14
+S_Y_FREE = 14  # before the first contact: last piston position with no force measured [m]
+N_STATE = 15
 
 EXTRAPOLATE_N = 2.0
 """A contact lost while the force fell by more than this in its last sample (a surface that
@@ -141,6 +142,7 @@ def reset_supervisor(p: np.ndarray, s: np.ndarray, y0: float) -> None:
     s[S_Y_LAST] = y0
     s[S_K_SECANT] = p[P_K_START]
     s[S_T_LOST] = -1.0
+    s[S_Y_FREE] = y0
 
 
 @njit(inline=True)
@@ -155,6 +157,14 @@ def observe_contact(p: np.ndarray, s: np.ndarray, f: float, y: float) -> bool:
         s[S_Y_ONSET], s[S_F_ONSET] = y, f
         s[S_K_SECANT] = p[P_K_START]
         s[S_SECANT_SET] = 0.0
+        if s[S_EVER] < 0.5 and y > s[S_Y_FREE]:
+            # The first contact was pressed into from where no force was measured: the
+            # secant over that approach (too stiff by the noise's share of f, the safe side).
+            s[S_K_SECANT] = min(max(f / (y - s[S_Y_FREE]), p[P_K_LOW]), p[P_K_HIGH])
+    elif not contact and s[S_EVER] < 0.5:
+        if f <= 0.0:
+            s[S_Y_FREE] = y
+        s[S_F_MEAN] += p[P_TOUCH_ALPHA] * (f - s[S_F_MEAN])
     if contact:
         s[S_EVER] = 1.0
         if onset:
@@ -172,6 +182,10 @@ def observe_contact(p: np.ndarray, s: np.ndarray, f: float, y: float) -> bool:
             if df * dy > 0.0:
                 s[S_K_SECANT] = min(max(df / dy, p[P_K_LOW]), p[P_K_HIGH])
                 s[S_SECANT_SET] = 1.0
+            elif df < 0.0:
+                # The surface went softer under the pad: unknown again, as at an onset.
+                s[S_K_SECANT] = min(s[S_K_SECANT], p[P_K_START])
+                s[S_SECANT_SET] = 0.0
             s[S_Y_ONSET], s[S_F_ONSET] = y, f
     elif s[S_T_LOST] >= 0.0:
         if s[S_CONTACT] > 0.5:
@@ -209,7 +223,12 @@ def supervise_reference(
     elif not contact:
         # Deepen at most at the approach speed, and stop while the piston lags by the lead
         # (never pull the reference back with a piston that bounces off).
+        # The impact on the stiffest surface peaks at half the margin, and at half the
+        # setpoint below it: a setpoint under the margin would be overshot by the impact.
         speed = p[P_APPROACH_SPEED]
+        if s[S_EVER] > 0.5 or s[S_F_MEAN] <= p[P_TOUCH_N]:
+            # ... until a first touch is over: then the pad rests on a soft surface
+            speed *= min(1.0, f_d / p[P_MARGIN])
         if s[S_EVER] < 0.5 and previous < p[P_EXPECTED] - p[P_CLEARANCE]:
             speed = max(speed, p[P_FREE_SPEED])  # far above where the surface is expected
         top = min(previous + speed * p[P_DT], max(y + p[P_LEAD], previous))

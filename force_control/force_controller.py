@@ -47,6 +47,12 @@ LOOP_SHARE = 0.3
 loop's slow pole in contact, p^3 M / (3 p^2 M - k_0 + k_s): faster, it hunts against the friction
 (a +-0.5 N, 6 Hz cycle at 1e5 N/m with 1 N of friction). 0.25 met 3 more situations on the
 nonlinear cylinder, 0.3 kept the board/aluminium job closer (1.77 / 2.75 N against 2.8 / 5.4 N)."""
+SENSOR_LAG_REFERENCE_S = 2.5e-3
+"""A sensor that lags the force by tau (its low-pass filter, its sample-and-hold) scales the law's
+force feedback (the integral w_i and the impedance filter's input) by 1 / (1 + tau / this): the
+loop's least damped mode, at 35-60 rad/s, has a few degrees of phase to spare at 3e5 N/m
+(zeta 0.31 without lag); a 20 Hz filter (8 ms) made it unstable (zeta -0.03), 200 Hz sampling
+(2 ms) left zeta 0.16. Scaled, zeta >= 0.33 / 0.43 at 500-3e5 N/m (linearised loop)."""
 SETPOINT_JUMP_RATE_N_PER_S = 200.0
 """A setpoint that changes faster than this is a step and is shaped; slower, fed forward."""
 
@@ -115,6 +121,8 @@ class ControllerConfig:
         front[law.P_SHAPE_W] = self.setpoint_bandwidth_rad_s
         front[law.P_JUMP] = SETPOINT_JUMP_RATE_N_PER_S * dt
         front[law.P_ADAPTIVE] = 1.0 if adaptive is not None else 0.0
+        lag = self.sensor.compute_lag_s(self.rate_hz)
+        front[law.P_LAG] = -math.expm1(-dt / lag) if lag > 0.0 else 1.0
         impedance = build_impedance_parameters(
             dt_s=dt,
             law=imp.law,
@@ -125,6 +133,9 @@ class ControllerConfig:
         )
         a = adaptive if adaptive is not None else AdaptiveParams()
         estimator = build_adaptive_parameters(dt, a, imp)
+        detune = 1.0 / (1.0 + lag / SENSOR_LAG_REFERENCE_S)
+        estimator[law.ada.P_INTEGRAL_W] *= detune
+        estimator[law.ada.P_K_REF] *= detune
         pole, mass = loop.pole_rad_s, model.mass_kg
         estimator[law.ada.P_LOOP_NUM] = pole**3 * mass
         estimator[law.ada.P_LOOP_DEN] = 3.0 * pole**2 * mass - loop.design_stiffness_N_per_m

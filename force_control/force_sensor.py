@@ -43,6 +43,12 @@ class ForceSensorParams:
             )
         return round(ratio)
 
+    def compute_lag_s(self, controller_rate_hz: float) -> float:
+        """The lag the sensor adds to the force the controller sees: the low-pass filter's time
+        constant plus the mean age of a held reading beyond one sample [s]."""
+        lag = 1.0 / (2.0 * math.pi * self.cutoff_hz) if self.cutoff_hz > 0.0 else 0.0
+        return lag + 0.5 * (self.compute_hold(controller_rate_hz) - 1) / controller_rate_hz
+
     def compute_filter_coefficient(self, dt_s: float) -> float:
         """Alpha of f+ = f + alpha (f_measured - f): exact for a first-order lag [-]."""
         if self.cutoff_hz <= 0.0:
