@@ -44,8 +44,11 @@ class ForceSensorParams:
         return round(ratio)
 
     def compute_lag_s(self, controller_rate_hz: float) -> float:
-        """The lag the sensor adds to the force the controller sees: the low-pass filter's time
-        constant plus the mean age of a held reading beyond one sample [s]."""
+        """The lag the sensor adds to the force the controller sees [s].
+
+        The low-pass filter's time constant plus the mean age of a held reading beyond one
+        sample (a first-order model of both).
+        """
         lag = 1.0 / (2.0 * math.pi * self.cutoff_hz) if self.cutoff_hz > 0.0 else 0.0
         return lag + 0.5 * (self.compute_hold(controller_rate_hz) - 1) / controller_rate_hz
 
