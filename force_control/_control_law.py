@@ -118,7 +118,8 @@ def controller_step(
     else:
         y_r = imp.impedance_step(pi, si, f_d, f)
         target = pi[imp.P_Y_D]
-    y_safe = sup.supervise_reference(ps, ss, y_r, f, y, f_d)
+    f_set = min(max(f_desired, 0.0), pf[P_F_MAX])
+    y_safe = sup.supervise_reference(ps, ss, y_r, f, y, f_d, f_set)
     if y_safe != y_r:
         if pf[P_ADAPTIVE] > 0.5 and sa[ada.S_Y_I] > y_safe:
             sa[ada.S_Y_I] = y_safe  # the law's base does not run ahead of what was sent

@@ -206,9 +206,13 @@ def observe_contact(p: np.ndarray, s: np.ndarray, f: float, y: float) -> bool:
 
 @njit(inline=True)
 def supervise_reference(
-    p: np.ndarray, s: np.ndarray, y_r: float, f: float, y: float, f_d: float
+    p: np.ndarray, s: np.ndarray, y_r: float, f: float, y: float, f_d: float, f_set: float
 ) -> float:
-    """The law's reference y_r [m], limited (see the module docstring)."""
+    """The law's reference y_r [m], limited (see the module docstring).
+
+    f_d is the (shaped) setpoint the law follows, f_set the setpoint asked for, unshaped [N]:
+    the approach speed is scaled for the impact to stay under the latter.
+    """
     contact = s[S_CONTACT] > 0.5
     previous = s[S_Y_R]
     if f_d <= p[P_CONTACT_N]:
@@ -228,7 +232,7 @@ def supervise_reference(
         speed = p[P_APPROACH_SPEED]
         if s[S_EVER] > 0.5 or s[S_F_MEAN] <= p[P_TOUCH_N]:
             # ... until a first touch is over: then the pad rests on a soft surface
-            speed *= min(1.0, f_d / p[P_MARGIN])
+            speed *= min(1.0, f_set / p[P_MARGIN])
         if s[S_EVER] < 0.5 and previous < p[P_EXPECTED] - p[P_CLEARANCE]:
             speed = max(speed, p[P_FREE_SPEED])  # far above where the surface is expected
         top = min(previous + speed * p[P_DT], max(y + p[P_LEAD], previous))
