@@ -12,6 +12,16 @@ after). Also printed: the gap between one case's end and the next one's start on
 from Dask's task stream, and Dask's own cost per task measured with tasks of a fixed 20 ms busy
 wait (what any Dask program pays on this machine at this load).
 
+Overhead beyond the case's own work as its worker timed it (`runtime_s` of each case): sweep wall
+x workers / cases - mean runtime_s. The inline comparison also counts what running two
+processes at once on two cores costs each of them (shared caches and memory bandwidth, this
+process's client and scheduler): that is the machine's, not Dask's; this one is Dask's alone.
+
+Marginal overhead per case: each repeat also runs the same sweep with twice the cases (the first
+half are the same cases). ((wall_2n - wall_n) x workers - (own_2n - own_n)) / n is what one more
+case costs beyond its own work; the fixed costs of a sweep (the workers waiting for the shared
+plan, the last cases running on one worker while the other is idle) cancel out of it.
+
 CPU time per case is printed too (the workers' processes and this one, which holds the client
 and the scheduler): unlike wall time it does not depend on the other work on a shared machine,
 and gives the throughput two cores could reach if they were ours alone.
@@ -131,6 +141,8 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
     walls: dict[str, list[float]] = {"inline": [], "1": [], "2": []}
+    own: dict[str, list[float]] = {"1": [], "2": []}
+    marginal: dict[str, list[float]] = {"1": [], "2": []}
     gaps: dict[str, list[float]] = {"1": [], "2": []}
     floor: list[float] = []
     cpu: dict[str, list[float]] = {"inline": [], "1w": [], "1c": [], "2w": [], "2c": []}
@@ -158,6 +170,17 @@ def main() -> None:
                             client, sweep, folder / f"run_{name}_{repeat}"
                         )
                     walls[name].append(result.cases_s)
+                    own[name].append(statistics.mean(r.runtime_s for r in result.results))
+                    double = run_sweep(
+                        _sweep(folder, 2 * args.cases, repeat),
+                        folder / f"double_{name}_{repeat}",
+                        client=client,
+                    )
+                    extra_own = sum(r.runtime_s for r in double.results) - sum(
+                        r.runtime_s for r in result.results
+                    )
+                    extra_wall = (double.cases_s - result.cases_s) * int(name)
+                    marginal[name].append((extra_wall - extra_own) / args.cases)
                     gaps[name] += _gaps(stream.data)
                     cpu[f"{name}w"].append(on_workers / args.cases)
                     cpu[f"{name}c"].append(here / args.cases)
@@ -169,18 +192,27 @@ def main() -> None:
     )
     print(
         f"{'':>10} {'wall [s]':>9} {'cases/s':>8} {'wall x workers / case [ms]':>27} "
-        f"{'overhead/case [ms]':>19} {'gap between cases [ms]':>23}"
+        f"{'overhead/case [ms]':>19} {'gap between cases [ms]':>23} "
+        f"{'beyond own work [ms]':>21}"
     )
     print(f"{'inline':>10} {n * inline:>9.2f} {1 / inline:>8.2f} {1e3 * inline:>27.1f}")
     for name in ("1", "2"):
         per_case = [w * int(name) / n for w in walls[name]]
         overhead = [p - w / n for p, w in zip(per_case, walls["inline"], strict=True)]
+        beyond = [p - o for p, o in zip(per_case, own[name], strict=True)]
         wall = statistics.median(walls[name])
         print(
             f"{name + ' worker':>10} {wall:>9.2f} {n / wall:>8.2f} "
             f"{1e3 * statistics.median(per_case):>27.1f} "
             f"{1e3 * statistics.median(overhead):>12.1f} ({1e3 * max(overhead):>4.1f}) "
-            f"{1e3 * statistics.median(gaps[name]):>15.1f} ({1e3 * max(gaps[name]):>4.1f})"
+            f"{1e3 * statistics.median(gaps[name]):>15.1f} ({1e3 * max(gaps[name]):>4.1f}) "
+            f"{1e3 * statistics.median(beyond):>14.1f} ({1e3 * max(beyond):>4.1f})"
+        )
+    for name in ("1", "2"):
+        print(
+            f"marginal overhead per case, {name} worker(s): "
+            f"{1e3 * statistics.median(marginal[name]):.1f} ms "
+            f"(worst {1e3 * max(marginal[name]):.1f}; target 10 ms)"
         )
     print(
         f"Dask's own cost per task on 1 worker (tasks of 20 ms busy wait): "
