@@ -70,7 +70,8 @@ def test_default_program_checks_against_its_trajectory(default_run: Path) -> Non
 @pytest.mark.xfail(
     strict=True,
     reason="issue 10: on the nonlinear cylinder (the job default) the force is 1.77 N off F_d "
-    "outside the board/aluminium crossings (bound 1 N) and 2.75 N while crossing (bound 2 N): "
+    "outside the board/aluminium crossings (bound 1 N) and 3.19 N while crossing (bound 2 N; "
+    "noise seeds 0-4: up to 3.11 / 3.29 N): "
     "the supervisor's measured secant stiffness, which scales the loop, lags the stiffness "
     "ramp under the pad",
 )
