@@ -9,7 +9,6 @@ pass (update the list and the README) as much as if another target fails.
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import pytest
