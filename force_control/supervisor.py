@@ -24,7 +24,9 @@ class SupervisorParams:
     approach_speed_m_s: Out of contact the reference deepens at most this fast; None: the
         speed at which an impact on the stiffest surface of the range peaks `impact_margin_N`
         above the setpoint, halved, v = 0.5 dF / sqrt(k_max M); 0: no limit (the law drives
-        the approach, as in the paper's simulations) [m/s].
+        the approach, as in the paper's simulations). Below a setpoint of `impact_margin_N`
+        it is scaled by setpoint / margin (the impact peaks at half the setpoint), until a
+        first touch is over (the mean force above `touch_N`) [m/s].
     impact_margin_N: Allowed impact peak above the setpoint (for the default speed); the
         pressure force is also held under the setpoint plus this [N].
     expected_contact_m: Piston position where the first contact is expected (a job: where
