@@ -10,7 +10,9 @@ never the law's estimates k_e_hat, y_e_hat. Two hooks:
   piston, back off while the measured force says the pad touches; before the first contact
   go down to `clearance` above the expected contact;
 - out of contact the reference deepens at most at the approach speed v_a (before the first
-  contact, at the free speed while more than `clearance` above the expected contact), stops
+  contact, at the free speed while more than `clearance` above the expected contact), scaled
+  by the setpoint asked for over the impact margin when that is less than one (the impact on
+  the stiffest surface then peaks at half the setpoint) until a first touch is over; it stops
   while the piston lags by `lead`; after a loss of contact it holds the last position in
   contact (creeping impact margin / k_max deeper) for `search_delay`, then searches at most
   `search_extension` beyond it;
@@ -18,9 +20,11 @@ never the law's estimates k_e_hat, y_e_hat. Two hooks:
   fast; while the valve bound below cuts the command it does not run ahead of the piston.
 
 `observe_contact` keeps the contact state (with hysteresis) and the secant stiffness k_s the
-law is scaled with: Delta F / Delta y over the last force change of 0.5 N (after the onset),
-then 2 N, in the same sense as the motion, clamped to the stiffness range. It is measured,
-not estimated, and it plays no part in any bound.
+law is scaled with: at the first onset F over the travel since the last sample with no force,
+then Delta F / Delta y over the last force change of 0.5 N, then 2 N, in the same sense as the
+motion, clamped to the stiffness range; a force that falls while the piston goes deeper (a
+softer surface) sets it to at most the default and measures again after 0.5 N. It is
+measured, not estimated, and it plays no part in any bound.
 
 `supervise_valve` bounds the valve command so that the pressure force F_p (the observer's,
 from the measured position and force) obeys F_p' <= lambda (F_cap - F_p), F_cap the smaller
