@@ -57,13 +57,15 @@ S_F_PREVIOUS = 6  # setpoint of the last sample [N]
 S_V_S = 7  # the surface's velocity along the axis, as the loop sees it [m/s]
 N_STATE = 8
 
-WINDUP_N = 2.0
-"""Above the setpoint by more than this [N] (20 times the noise's rms), a base deeper than the
-piston is wound up: it is put back to the piston and v_s holds (see `adaptive_step`)."""
-VELOCITY_BAND_N = 5.0
+WINDUP_N = 3.0
+"""Above the setpoint by more than this [N] (30 times the noise's rms), a base deeper than the
+piston is wound up: it is put back to the piston and v_s holds (see `adaptive_step`). 2 N cost
+a nonlinear F_d = 2 N hold at 3e5 N/m its steady state (the impact is 2 N above F_d)."""
+VELOCITY_BAND_N = 8.0
 """v_s integrates the force error only while it is within this [N]: integrating a larger one (a
-10x stiffness drop loads 9 N over 3 mm) wound v_s to its bound and the force overshot 1.8 N,
-then crept back; 3-4 N lost holds at 3e5 N/m, 5 N lost none."""
+10x stiffness drop loads 9 N over 3 mm) winds v_s to its bound, the force overshoots and
+creeps back. 5 N cost the nonlinear re-contact after 0.5 s at 1e5 N/m its settling, 8 N lost
+no target (worst of 5 seeds, every situation)."""
 
 
 def build_adaptive_parameters(
@@ -127,6 +129,7 @@ def adaptive_step(
     pi: np.ndarray,
     si: np.ndarray,
     f_d: float,
+    f_lagged: float,
     f: float,
     y: float,
     contact: bool,
@@ -138,6 +141,8 @@ def adaptive_step(
 
     `k_measured` is the supervisor's secant stiffness [N/m], a measurement: it scales the
     force error wherever it moves the reference, so that no gain depends on k_e_hat.
+    The error is taken against `f_lagged`, the setpoint lagged as the sensor lags the force
+    (f_d without a lag); the setpoint's change is fed forward from f_d.
     """
     if contact:
         estimator_step(p, s, f, y, onset)
@@ -151,7 +156,7 @@ def adaptive_step(
         si[imp.S_Y_F] = 0.0
         si[imp.S_V_F] = 0.0
         s[S_F_PREVIOUS] = f_d
-    e = f_d - f
+    e = f_lagged - f
     if contact:
         # Type-2 loop: the base moves at the surface's velocity v_s (integrated from the force
         # error) plus w_i times the normalised error, plus the setpoint's own change.

@@ -10,7 +10,9 @@ never the law's estimates k_e_hat, y_e_hat. Two hooks:
   piston, back off while the measured force says the pad touches; before the first contact
   go down to `clearance` above the expected contact;
 - out of contact the reference deepens at most at the approach speed v_a (before the first
-  contact, at the free speed while more than `clearance` above the expected contact), stops
+  contact, at the free speed while more than `clearance` above the expected contact), scaled
+  by the setpoint asked for over the impact margin when that is less than one (the impact on
+  the stiffest surface then peaks at half the setpoint) until a first touch is over; it stops
   while the piston lags by `lead`; after a loss of contact it holds the last position in
   contact (creeping impact margin / k_max deeper) for `search_delay`, then searches at most
   `search_extension` beyond it;
@@ -18,15 +20,11 @@ never the law's estimates k_e_hat, y_e_hat. Two hooks:
   fast; while the valve bound below cuts the command it does not run ahead of the piston.
 
 `observe_contact` keeps the contact state (with hysteresis) and the secant stiffness k_s the
-law is scaled with: Delta F / Delta y over the last force change of 0.5 N (after the onset),
-then 2 N, in the same sense as the motion, clamped to the stiffness range. A force change
-against the motion says the surface moved or changed its stiffness; force and position alone
-cannot tell which. If it moves on, the next secant takes the surface's travel for compression
-and comes out low (a surface receding at 2 mm/s gave 3900 N/m for 3e4: the law's gain 8x too
-high, an oscillation of 6 N). So the next secant after such a change is taken over 0.5 N and
-is at least half the last one: a stiffness that dropped is found in two windows, a surface
-that moves on cannot raise the gain more than twice at once. It is measured, not estimated,
-and it plays no part in any bound.
+law is scaled with: at the first onset F over the travel since the last sample with no force,
+then Delta F / Delta y over the last force change of 0.5 N, then 2 N, in the same sense as the
+motion, clamped to the stiffness range; a force that falls while the piston goes deeper (a
+softer surface) sets it to at most the default and measures again after 0.5 N. It is
+measured, not estimated, and it plays no part in any bound.
 
 `supervise_valve` bounds the valve command so that the pressure force F_p (the observer's,
 from the measured position and force) obeys F_p' <= lambda (F_cap - F_p), F_cap the smaller
@@ -92,15 +90,13 @@ S_F_MEAN = 10  # mean force since the contact was lost [N]
 S_Y_BEFORE = 11  # piston position and force of the sample before the last in contact
 S_F_BEFORE = 12
 S_F_LAST = 13  # force at S_Y_LAST [N]
-S_AGAINST = 14  # 1 after a force change against the motion, until one in its sense
+S_Y_FREE = 14  # before the first contact: last piston position with no force measured [m]
 N_STATE = 15
 
 EXTRAPOLATE_N = 2.0
 """A contact lost while the force fell by more than this in its last sample (a surface that
 jumped stiffer throws the piston off) is held where the last two samples put a force of the
 impact margin, not where the piston last was, deep in the stiffer surface."""
-SECANT_FALL = 0.5
-"""After a force change against the motion, a new secant is at least this share of the last."""
 
 
 def build_supervisor_parameters(
@@ -150,6 +146,7 @@ def reset_supervisor(p: np.ndarray, s: np.ndarray, y0: float) -> None:
     s[S_Y_LAST] = y0
     s[S_K_SECANT] = p[P_K_START]
     s[S_T_LOST] = -1.0
+    s[S_Y_FREE] = y0
 
 
 @njit(inline=True)
@@ -164,7 +161,14 @@ def observe_contact(p: np.ndarray, s: np.ndarray, f: float, y: float) -> bool:
         s[S_Y_ONSET], s[S_F_ONSET] = y, f
         s[S_K_SECANT] = p[P_K_START]
         s[S_SECANT_SET] = 0.0
-        s[S_AGAINST] = 0.0
+        if s[S_EVER] < 0.5 and y > s[S_Y_FREE]:
+            # The first contact was pressed into from where no force was measured: the
+            # secant over that approach (too stiff by the noise's share of f, the safe side).
+            s[S_K_SECANT] = min(max(f / (y - s[S_Y_FREE]), p[P_K_LOW]), p[P_K_HIGH])
+    elif not contact and s[S_EVER] < 0.5:
+        if f <= 0.0:
+            s[S_Y_FREE] = y
+        s[S_F_MEAN] += p[P_TOUCH_ALPHA] * (f - s[S_F_MEAN])
     if contact:
         s[S_EVER] = 1.0
         if onset:
@@ -174,21 +178,18 @@ def observe_contact(p: np.ndarray, s: np.ndarray, f: float, y: float) -> bool:
         s[S_T_LOST] = 0.0
         # The secant over the last force change of at least `step`: the first after 0.5 N
         # (from the onset), later after 2 N. A change of force in the other sense than the
-        # motion (the surface moved, or its stiffness changed) restarts it without a new
-        # value; the next window is then 0.5 N and its secant at least SECANT_FALL of the
-        # last (see the module docstring).
+        # motion (the surface moved) restarts it without a new value.
         dy = y - s[S_Y_ONSET]
         df = f - s[S_F_ONSET]
-        against = s[S_AGAINST] > 0.5
-        step = 0.5 if s[S_SECANT_SET] < 0.5 or against else 2.0
+        step = 0.5 if s[S_SECANT_SET] < 0.5 else 2.0
         if abs(df) > step:
             if df * dy > 0.0:
-                low = max(p[P_K_LOW], SECANT_FALL * s[S_K_SECANT]) if against else p[P_K_LOW]
-                s[S_K_SECANT] = min(max(df / dy, low), p[P_K_HIGH])
+                s[S_K_SECANT] = min(max(df / dy, p[P_K_LOW]), p[P_K_HIGH])
                 s[S_SECANT_SET] = 1.0
-                s[S_AGAINST] = 0.0
-            else:
-                s[S_AGAINST] = 1.0
+            elif df < 0.0:
+                # The surface went softer under the pad: unknown again, as at an onset.
+                s[S_K_SECANT] = min(s[S_K_SECANT], p[P_K_START])
+                s[S_SECANT_SET] = 0.0
             s[S_Y_ONSET], s[S_F_ONSET] = y, f
     elif s[S_T_LOST] >= 0.0:
         if s[S_CONTACT] > 0.5:
@@ -209,9 +210,13 @@ def observe_contact(p: np.ndarray, s: np.ndarray, f: float, y: float) -> bool:
 
 @njit(inline=True)
 def supervise_reference(
-    p: np.ndarray, s: np.ndarray, y_r: float, f: float, y: float, f_d: float
+    p: np.ndarray, s: np.ndarray, y_r: float, f: float, y: float, f_d: float, f_set: float
 ) -> float:
-    """The law's reference y_r [m], limited (see the module docstring)."""
+    """The law's reference y_r [m], limited (see the module docstring).
+
+    f_d is the (shaped) setpoint the law follows, f_set the setpoint asked for, unshaped [N]:
+    the approach speed is scaled for the impact to stay under the latter.
+    """
     contact = s[S_CONTACT] > 0.5
     previous = s[S_Y_R]
     if f_d <= p[P_CONTACT_N]:
@@ -226,7 +231,12 @@ def supervise_reference(
     elif not contact:
         # Deepen at most at the approach speed, and stop while the piston lags by the lead
         # (never pull the reference back with a piston that bounces off).
+        # The impact on the stiffest surface peaks at half the margin, and at half the
+        # setpoint below it: a setpoint under the margin would be overshot by the impact.
         speed = p[P_APPROACH_SPEED]
+        if s[S_EVER] > 0.5 or s[S_F_MEAN] <= p[P_TOUCH_N]:
+            # ... until a first touch is over: then the pad rests on a soft surface
+            speed *= min(1.0, f_set / p[P_MARGIN])
         if s[S_EVER] < 0.5 and previous < p[P_EXPECTED] - p[P_CLEARANCE]:
             speed = max(speed, p[P_FREE_SPEED])  # far above where the surface is expected
         top = min(previous + speed * p[P_DT], max(y + p[P_LEAD], previous))
