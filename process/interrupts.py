@@ -9,16 +9,25 @@ and the CLI exits 128 + the signal number whenever a signal was recorded. Later 
 record: the cleanup the first one started is not itself interrupted; inside `deferred()`
 (the swap, the lock, the staging folder's removal) even the first one only records and is
 raised at the end.
+
+A signal that lands in numba's compiler or in llvmlite (a kernel's first call loads its machine
+code from the cache, ~0.2 s; llvmlite's finalisers run whenever the collector frees its objects)
+is not raised there: an exception in the middle of llvmlite's bookkeeping leaves a native object
+disposed twice or half linked (a run stopped 10 ms into its export crashed with SIGSEGV or
+"free(): double free", 2 in ~100 tries). It is recorded and raised `RETRY_S` later, once the
+main thread is out of that code (SIGALRM re-delivers it).
 """
 
 from __future__ import annotations
 
 import contextlib
+import os
 import signal
 import sys
 import threading
 from collections.abc import Iterator
 from pathlib import Path
+from types import FrameType
 from typing import Any
 
 __all__ = ["LANDED", "Interrupted", "check", "deferred", "handling", "received", "reset_in_child"]
@@ -50,13 +59,37 @@ LANDED: list[Path] = []
 
 
 _state = {"deferring": 0, "raised": False}
+RETRY_S = 0.01
+"""How soon a signal that came inside numba or llvmlite is tried again [s]."""
+_FRAGILE = (f"{os.sep}numba{os.sep}", f"{os.sep}llvmlite{os.sep}")
 
 
-def _handler(signum: int, _frame: object) -> None:
+def _in_fragile_code(frame: FrameType | None) -> bool:
+    """Whether the main thread is inside numba's or llvmlite's Python code."""
+    while frame is not None:
+        if any(part in frame.f_code.co_filename for part in _FRAGILE):
+            return True
+        frame = frame.f_back
+    return False
+
+
+def _raise_if_due(frame: FrameType | None) -> None:
+    if _state["raised"] or _state["deferring"] or not _received:
+        return
+    if _in_fragile_code(frame):
+        signal.setitimer(signal.ITIMER_REAL, RETRY_S)  # again once out of it
+        return
+    _state["raised"] = True
+    raise Interrupted(_received[0])
+
+
+def _handler(signum: int, frame: FrameType | None) -> None:
     _received.append(signum)
-    if not _state["raised"] and not _state["deferring"]:
-        _state["raised"] = True
-        raise Interrupted(signum)
+    _raise_if_due(frame)
+
+
+def _retry(_signum: int, frame: FrameType | None) -> None:
+    _raise_if_due(frame)
 
 
 def received() -> int | None:
@@ -83,6 +116,7 @@ def handling(*, exiting: bool = False) -> Iterator[None]:
         yield
         return
     previous = {s: signal.signal(s, _handler) for s in SIGNALS}
+    previous_alarm = signal.signal(signal.SIGALRM, _retry)
     # A file-size limit (ulimit -f) kills the process with SIGXFSZ by default; ignored, the
     # write fails with EFBIG instead and the run reports it in one line.
     previous_xfsz = signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
@@ -103,6 +137,8 @@ def handling(*, exiting: bool = False) -> Iterator[None]:
     finally:
         for s, handler in previous.items():
             signal.signal(s, signal.SIG_IGN if exiting else handler)
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
+        signal.signal(signal.SIGALRM, previous_alarm)
         signal.signal(signal.SIGXFSZ, previous_xfsz)
         sys.unraisablehook = previous_hook
         # Outside the block nothing is recorded: a later run in this process starts clean.
@@ -134,7 +170,7 @@ def reset_in_child() -> None:
     terminate() ends the child at once, and no orphan outlives a killed run.
     """
     with contextlib.suppress(ValueError):  # forked from a thread that is not the main one
-        for s in SIGNALS:
+        for s in (*SIGNALS, signal.SIGALRM):
             signal.signal(s, signal.SIG_DFL)
     with contextlib.suppress(OSError, AttributeError):
         import ctypes

@@ -7,6 +7,7 @@ import json
 import os
 import re
 import signal
+import time
 from pathlib import Path
 
 import pytest
@@ -268,6 +269,46 @@ def test_a_signal_inside_a_critical_section_waits_for_its_end(
     assert steps == ["the section went on"]
     assert "interrupted by SIGTERM" in capsys.readouterr().err
     interrupts.check()  # after the CLI call nothing stays recorded: a later run starts clean
+
+
+def _code_in(folder: str) -> dict[str, object]:
+    """A busy function whose code says it lives in `folder` (as numba's or llvmlite's does)."""
+    source = (
+        "def busy(seconds, clock, steps, send):\n"
+        "    send()\n"
+        "    end = clock() + seconds\n"
+        "    while clock() < end:\n"
+        "        pass\n"
+        "    steps.append('the fragile code went on')\n"
+    )
+    namespace: dict[str, object] = {}
+    exec(compile(source, f"/site-packages/{folder}/fake.py", "exec"), namespace)
+    return namespace
+
+
+@pytest.mark.parametrize(("folder", "inside"), [("llvmlite", True), ("numba", True), ("x", False)])
+def test_a_signal_inside_numba_or_llvmlite_is_raised_once_out_of_it(
+    capsys: pytest.CaptureFixture[str], folder: str, inside: bool
+) -> None:
+    """Interrupting llvmlite's bookkeeping (a kernel loaded from the cache, an object's
+    finaliser) crashed runs with SIGSEGV or a double free: the signal waits until the main
+    thread is out of numba's and llvmlite's code, then is raised within RETRY_S."""
+    steps: list[str] = []
+    busy = _code_in(folder)["busy"]
+
+    @guarded
+    def main_with_fragile_code(_argv: object) -> int:
+        send = lambda: os.kill(os.getpid(), signal.SIGINT)  # noqa: E731 - handled inside busy()
+        busy(0.2, time.monotonic, steps, send)  # type: ignore[operator]
+        start = time.monotonic()
+        while time.monotonic() < start + 5.0:
+            pass
+        steps.append("never reached")
+        return 0
+
+    assert main_with_fragile_code(["run"]) == 130
+    assert steps == (["the fragile code went on"] if inside else [])
+    assert "interrupted by SIGINT" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize(
