@@ -32,8 +32,8 @@ def main(argv: list[str] | None = None) -> list[str]:
     args = parser.parse_args(argv)
     rows = ["| situation | case | plant | worst of seeds (bound) |", "|---|---|---|---|"]
     cases = [c for c in build_cases() if args.only in c.situation]
-    # (situation, target, plant) -> [worst value, bound, upper, cases missing it, cases]
-    summary: dict[tuple[str, str, str], list] = {}
+    # (situation, target, bound, plant) -> [worst value, upper, cases missing it, cases]
+    summary: dict[tuple[str, str, float, str], list] = {}
     for case in cases:
         for plant, label in PLANTS.items():
             targets = evaluate(case, plant, range(args.seeds))
@@ -41,21 +41,21 @@ def main(argv: list[str] | None = None) -> list[str]:
             print(rows[-1], flush=True)
             for t in targets:
                 entry = summary.setdefault(
-                    (case.situation, t.name, label), [t.value, t.bound, t.upper, 0, 0]
+                    (case.situation, t.name, t.bound, label), [t.value, t.upper, 0, 0]
                 )
                 worse = t.value > entry[0] if t.upper else t.value < entry[0]
                 entry[0] = t.value if worse else entry[0]
-                entry[3] += not t.met
-                entry[4] += 1
+                entry[2] += not t.met
+                entry[3] += 1
     short = [
         "| situation | target | bound | linear: worst, cases missing "
         "| nonlinear: worst, cases missing |",
         "|---|---|---|---|---|",
     ]
-    for situation, name in dict.fromkeys((k[0], k[1]) for k in summary):
+    for situation, name, bound in dict.fromkeys(k[:3] for k in summary):
         cells = []
         for label in PLANTS.values():
-            worst, bound, upper, missing, total = summary[(situation, name, label)]
+            worst, upper, missing, total = summary[(situation, name, bound, label)]
             cells.append(f"{worst:.3g}, {missing}/{total}")
         sign = "≤" if upper else "≥"
         short.append(f"| {situation} | {name} | {sign} {bound:g} | {cells[0]} | {cells[1]} |")

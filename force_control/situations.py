@@ -114,7 +114,7 @@ def _base(duration: float, k_e: float, f_d: float, **extra: Any) -> dict[str, An
 
 def _hold_cases() -> list[Case]:
     cases = []
-    for k_e in (500.0, 3000.0, 3.0e4, 3.0e5):
+    for k_e in (500.0, 2000.0, 3000.0, 3.0e4, 1.0e5, 3.0e5):
         for f_d in (2.0, 10.0, 50.0):
             if f_d / k_e > 0.025:  # beyond the stroke from a surface 2 mm down
                 continue
@@ -329,7 +329,13 @@ def _moving_cases() -> list[Case]:
 
 def _sensor_cases() -> list[Case]:
     cases = []
-    for sensor in ({"cutoff_hz": 20.0}, {"sample_rate_hz": 200.0}):
+    for sensor in (
+        {"cutoff_hz": 20.0},
+        {"cutoff_hz": 30.0},
+        {"sample_rate_hz": 200.0},
+        {"sample_rate_hz": 250.0},
+        {"sample_rate_hz": 500.0},
+    ):
         for k_e in (3000.0, 3.0e4, 3.0e5):
             table = _base(4.0, k_e, 10.0, sensor=sensor)
 

@@ -9,6 +9,7 @@ pass (update the list and the README) as much as if another target fails.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import pytest
@@ -31,20 +32,38 @@ SITUATIONS = sorted({case.situation for case in build_cases()})
 # (situation, case, target) the controller misses, per plant: the worst of SEEDS when written.
 KNOWN_FAILURES: dict[str, dict[tuple[str, str, str], float]] = {
     "stated": {
+        ("hold", "k_e 2000, F_d 10, k0 200", "overshoot [%]"): 6.49,
+        ("hold", "k_e 2000, F_d 10, k0 2000", "overshoot [%]"): 6.61,
+        ("hold", "k_e 2000, F_d 10, k0 1e+06", "overshoot [%]"): 7.12,
         ("hold", "k_e 30000, F_d 2, k0 200", "overshoot [%]"): 7.87,
+        ("hold", "k_e 100000, F_d 2, k0 200", "overshoot [%]"): 10.5,
+        ("hold", "k_e 100000, F_d 2, k0 100000", "overshoot [%]"): 8.83,
+        ("hold", "k_e 100000, F_d 2, k0 1e+06", "overshoot [%]"): 8.75,
         ("hold", "k_e 300000, F_d 2, k0 200", "overshoot [%]"): 20.8,
         ("hold", "k_e 300000, F_d 2, k0 300000", "overshoot [%]"): 18.7,
         ("hold", "k_e 300000, F_d 2, k0 1e+06", "overshoot [%]"): 18.5,
         ("moving surface", "receding 2 mm/s, k_e 30000", "max abs error [N]"): 1.38,
         ("moving surface", "receding 5 mm/s, k_e 30000", "max abs error [N]"): 10,
         ("moving surface", "approaching 5 mm/s, k_e 30000", "max abs error [N]"): 9.89,
+        ("sensor", "cutoff_hz 30, k_e 300000", "overshoot [%]"): 5.67,
         ("sensor", "sample_rate_hz 200, k_e 300000", "overshoot [%]"): 11,
         ("sensor", "sample_rate_hz 200, k_e 300000", "settle ±0.5 N [s]"): 3.3,
+        ("sensor", "sample_rate_hz 250, k_e 300000", "overshoot [%]"): 7.35,
+        ("sensor", "sample_rate_hz 250, k_e 300000", "settle ±0.5 N [s]"): math.inf,
+        ("sensor", "sample_rate_hz 500, k_e 300000", "overshoot [%]"): 5.39,
+        ("sensor", "sample_rate_hz 500, k_e 300000", "settle ±0.5 N [s]"): 2.67,
     },
     "nonlinear": {
+        ("hold", "k_e 2000, F_d 10, k0 200", "overshoot [%]"): 9.27,
+        ("hold", "k_e 2000, F_d 10, k0 2000", "overshoot [%]"): 9.09,
+        ("hold", "k_e 2000, F_d 10, k0 1e+06", "overshoot [%]"): 10,
         ("hold", "k_e 30000, F_d 2, k0 200", "overshoot [%]"): 21.6,
         ("hold", "k_e 30000, F_d 2, k0 30000", "overshoot [%]"): 7.34,
         ("hold", "k_e 30000, F_d 2, k0 1e+06", "overshoot [%]"): 6.73,
+        ("hold", "k_e 100000, F_d 2, k0 200", "overshoot [%]"): 27.9,
+        ("hold", "k_e 100000, F_d 2, k0 100000", "overshoot [%]"): 19.3,
+        ("hold", "k_e 100000, F_d 2, k0 1e+06", "overshoot [%]"): 17.9,
+        ("hold", "k_e 100000, F_d 10, k0 200", "overshoot [%]"): 6.23,
         ("hold", "k_e 300000, F_d 2, k0 200", "overshoot [%]"): 117,
         ("hold", "k_e 300000, F_d 2, k0 200", "settle ±0.5 N [s]"): 1.27,
         ("hold", "k_e 300000, F_d 2, k0 300000", "overshoot [%]"): 130,
@@ -65,8 +84,13 @@ KNOWN_FAILURES: dict[str, dict[tuple[str, str, str], float]] = {
         ("moving surface", "receding 5 mm/s, k_e 30000", "max abs error [N]"): 6.98,
         ("moving surface", "approaching 5 mm/s, k_e 30000", "max abs error [N]"): 5.58,
         ("sensor", "cutoff_hz 20, k_e 300000", "overshoot [%]"): 7.75,
+        ("sensor", "cutoff_hz 30, k_e 300000", "overshoot [%]"): 9.44,
         ("sensor", "sample_rate_hz 200, k_e 300000", "overshoot [%]"): 15.5,
         ("sensor", "sample_rate_hz 200, k_e 300000", "settle ±0.5 N [s]"): 3.01,
+        ("sensor", "sample_rate_hz 250, k_e 300000", "overshoot [%]"): 12,
+        ("sensor", "sample_rate_hz 250, k_e 300000", "settle ±0.5 N [s]"): math.inf,
+        ("sensor", "sample_rate_hz 500, k_e 300000", "overshoot [%]"): 13.2,
+        ("sensor", "sample_rate_hz 500, k_e 300000", "settle ±0.5 N [s]"): 2.47,
     },
 }
 
