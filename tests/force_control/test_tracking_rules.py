@@ -12,12 +12,14 @@ from force_control import ControllerConfig, ForceController
 from force_control import _adaptive_law as ada
 
 
-def _adaptive_step(f: float, y: float, base: float, v_s: float) -> np.ndarray:
+def _adaptive_step(
+    f: float, y: float, base: float, v_s: float, f_d_before: float = 10.0
+) -> np.ndarray:
     controller = ForceController(ControllerConfig())
     pa, pi = controller.parameters[2], controller.parameters[1]
     sa, si = np.zeros(ada.N_STATE), np.zeros(controller.state[1].size)
     ada.reset_adaptive(sa, 3.0e4, 0.002)
-    sa[ada.S_Y_I], sa[ada.S_V_S], sa[ada.S_F_PREVIOUS] = base, v_s, 10.0
+    sa[ada.S_Y_I], sa[ada.S_V_S], sa[ada.S_F_PREVIOUS] = base, v_s, f_d_before
     ada.adaptive_step(pa, sa, pi, si, 10.0, 10.0, f, y, True, False, base, 3.0e4)
     return sa
 
@@ -41,3 +43,12 @@ def test_the_surface_velocity_integrates_only_errors_within_its_band() -> None:
     assert _adaptive_step(6.0, y, y, 0.0)[ada.S_V_S] > 0.0  # 4 N under F_d
     assert _adaptive_step(1.0, y, y, 0.0)[ada.S_V_S] == 0.0  # 9 N under: a transient
     assert _adaptive_step(1.0, y, y, 0.0)[ada.S_Y_I] > y  # which the proportional path takes
+
+
+def test_the_surface_velocity_holds_while_the_setpoint_changes() -> None:
+    # The setpoint's change is fed forward; the error it leaves while the force follows a
+    # shaped setpoint is the loop's lag, not a moving surface: integrated, it wound v_s to its
+    # bound after a contact and the force overshot (2000 N/m at 10 N: 5.9 % noise-free).
+    y = 0.00205
+    assert _adaptive_step(8.0, y, y, 0.0, f_d_before=9.99)[ada.S_V_S] == 0.0
+    assert _adaptive_step(8.0, y, y, 0.0, f_d_before=10.0)[ada.S_V_S] > 0.0
