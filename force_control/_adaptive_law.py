@@ -12,10 +12,10 @@ filter's own layout is `_impedance_law`'s. One step:
    pulled towards Eq. 25's target at rate w_t by at most trust / k_s; y_f is the force-error
    impedance filter (Eq. 16) on (F_d - F) k_ref / k_s. Anti-windup: more than WINDUP_N above
    the setpoint, a base deeper than the piston is put back to it and v_s holds; v_s integrates
-   only errors within VELOCITY_BAND_N, and only while the setpoint stands (its change is fed
-   forward; the error left while the force follows a shaped setpoint is the loop's lag, not a
-   moving surface). Out of contact the law asks to go on (the supervisor
-   sets how fast and how far).
+   only errors within VELOCITY_BAND_N and, while the setpoint moves faster than
+   SETPOINT_STILL_N_PER_S, only errors against its motion (its change is fed forward; an error
+   behind a moving setpoint is the loop's lag, not a moving surface). Out of contact the law
+   asks to go on (the supervisor sets how fast and how far).
 Nothing downstream (inner loop, supervisor) reads k_e_hat: a wrong estimate moves the
 reference by at most trust / k_s; it cannot change a gain or a safety bound.
 """
@@ -68,6 +68,11 @@ VELOCITY_BAND_N = 8.0
 10x stiffness drop loads 9 N over 3 mm) winds v_s to its bound, the force overshoots and
 creeps back. 5 N cost the nonlinear re-contact after 0.5 s at 1e5 N/m its settling, 8 N lost
 no target (worst of 5 seeds, every situation)."""
+
+
+SETPOINT_STILL_N_PER_S = 1.0
+"""A setpoint changing slower than this [N/s] stands, for v_s (a shaped setpoint's tail; the
+loop's lag behind 1 N/s is ~0.1 N, within the noise)."""
 
 
 def build_adaptive_parameters(
@@ -173,12 +178,17 @@ def adaptive_step(
             # 0 once they unwind (a 10x stiffening on the nonlinear cylinder: 15 N at the
             # cap for 0.2 s, then a loss of contact).
             s[S_Y_I] = y
-        elif abs(e) < VELOCITY_BAND_N and f_d == s[S_F_PREVIOUS]:
+        elif abs(e) < VELOCITY_BAND_N and (
+            abs(f_d - s[S_F_PREVIOUS]) <= SETPOINT_STILL_N_PER_S * p[P_DT]
+            or (f_d - s[S_F_PREVIOUS]) * e < 0.0
+        ):
             # v_s follows a surface that moves; a larger error is a transient (a loading, a
             # change of stiffness) that the proportional path takes. While the setpoint moves
-            # (shaped after a contact or a step, a ramp) its change is fed forward and the
-            # error is the loop's lag: integrated, it wound v_s to its bound after a contact
-            # (2000 N/m at 10 N: 5.9 % overshoot noise-free, 0.001 % without).
+            # (shaped after a contact or a step, a ramp) its change is fed forward and an
+            # error behind it is the loop's lag: integrated, it wound v_s to its bound after a
+            # contact (2000 N/m at 10 N: 5.9 % overshoot noise-free, 0.006 % without). An
+            # error ahead of it (the force overshooting a lagging sensor's reading) is
+            # integrated: it brakes (3e5 N/m behind a 20 Hz low-pass: 2.1 %, 8.3 % without).
             v_s = s[S_V_S] + dt * p[P_VELOCITY_W] * w * e / k_measured
             s[S_V_S] = min(max(v_s, -p[P_V_MAX]), p[P_V_MAX])
         base = s[S_Y_I] + dt * s[S_V_S] + (w * dt * e + f_d - s[S_F_PREVIOUS]) / k_measured

@@ -45,10 +45,13 @@ def test_the_surface_velocity_integrates_only_errors_within_its_band() -> None:
     assert _adaptive_step(1.0, y, y, 0.0)[ada.S_Y_I] > y  # which the proportional path takes
 
 
-def test_the_surface_velocity_holds_while_the_setpoint_changes() -> None:
+def test_the_surface_velocity_holds_behind_a_moving_setpoint() -> None:
     # The setpoint's change is fed forward; the error it leaves while the force follows a
     # shaped setpoint is the loop's lag, not a moving surface: integrated, it wound v_s to its
     # bound after a contact and the force overshot (2000 N/m at 10 N: 5.9 % noise-free).
     y = 0.00205
-    assert _adaptive_step(8.0, y, y, 0.0, f_d_before=9.99)[ada.S_V_S] == 0.0
-    assert _adaptive_step(8.0, y, y, 0.0, f_d_before=10.0)[ada.S_V_S] > 0.0
+    rising = 10.0 - 0.01  # 10 N/s at 1 kHz
+    assert _adaptive_step(8.0, y, y, 0.0, f_d_before=rising)[ada.S_V_S] == 0.0  # behind it
+    assert _adaptive_step(11.0, y, y, 0.0, f_d_before=rising)[ada.S_V_S] < 0.0  # ahead: brake
+    assert _adaptive_step(8.0, y, y, 0.0, f_d_before=10.0)[ada.S_V_S] > 0.0  # it stands
+    assert _adaptive_step(8.0, y, y, 0.0, f_d_before=10.0 - 1e-4)[ada.S_V_S] > 0.0  # 0.1 N/s
