@@ -264,33 +264,39 @@ def _stiffness_cases() -> list[Case]:
 
 def _lift_off_cases() -> list[Case]:
     cases = []
-    for k_e in (3000.0, 3.0e4, 1.0e5):
-        for length in (0.02, 0.05, 0.5, 3.0, 10.0):
-            for depth in (0.0, 0.002):
-                f_d = 10.0
-                end = 2.0 + length
-                # A deeper surface is searched for once the supervisor's hold is over.
-                searched = 2.0 + SupervisorParams().search_delay_s
-                table = _base(max(end, searched) + 4.0 if depth else end + 3.0, k_e, f_d)
-                y0 = 0.002
-                table["environment"].update(
-                    position_times_s=[0.0, 2.0, 2.0, end, end],
-                    position_m=[y0, y0, 0.05, 0.05, y0 + depth],
-                )
+    # The stiffest surface of the range only where it is back where it was (a short and a
+    # long lift-off): its re-contact force is the piston's depth after the hold times 3e5 N/m.
+    runs = [
+        (k_e, length, depth)
+        for k_e in (3000.0, 3.0e4, 1.0e5)
+        for length in (0.02, 0.05, 0.5, 3.0, 10.0)
+        for depth in (0.0, 0.002)
+    ] + [(3.0e5, 0.02, 0.0), (3.0e5, 10.0, 0.0)]
+    for k_e, length, depth in runs:
+        f_d = 10.0
+        end = 2.0 + length
+        # A deeper surface is searched for once the supervisor's hold is over.
+        searched = 2.0 + SupervisorParams().search_delay_s
+        table = _base(max(end, searched) + 4.0 if depth else end + 3.0, k_e, f_d)
+        y0 = 0.002
+        table["environment"].update(
+            position_times_s=[0.0, 2.0, 2.0, end, end],
+            position_m=[y0, y0, 0.05, 0.05, y0 + depth],
+        )
 
-                def judge(tr: ForceTrace, end: float = end, f_d: float = f_d) -> list[Target]:
-                    t, f = tr.t_s, tr.f_contact_N
-                    back = _first_contact(tr, end)
-                    if math.isnan(back):
-                        return [Target("re-contact found", 0.0, 1.0, upper=False)]
-                    w = t >= end
-                    return [
-                        Target("peak - F_d [N]", float(np.max(f[w])) - f_d, 5.0),
-                        Target("settle ±0.5 N [s]", _settle(t, f, tr.f_desired_N, back, 0.5), 1.0),
-                    ]
+        def judge(tr: ForceTrace, end: float = end, f_d: float = f_d) -> list[Target]:
+            t, f = tr.t_s, tr.f_contact_N
+            back = _first_contact(tr, end)
+            if math.isnan(back):
+                return [Target("re-contact found", 0.0, 1.0, upper=False)]
+            w = t >= end
+            return [
+                Target("peak - F_d [N]", float(np.max(f[w])) - f_d, 5.0),
+                Target("settle ±0.5 N [s]", _settle(t, f, tr.f_desired_N, back, 0.5), 1.0),
+            ]
 
-                name = f"{length:g} s at k_e {k_e:g}, back {depth * 1e3:g} mm deeper"
-                cases.append(Case("lift-off", name, table, judge))
+        name = f"{length:g} s at k_e {k_e:g}, back {depth * 1e3:g} mm deeper"
+        cases.append(Case("lift-off", name, table, judge))
     return cases
 
 
