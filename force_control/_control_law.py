@@ -126,7 +126,7 @@ def controller_step(
             target = y_safe
         imp.hold_reference(si, y_safe, target)
     u = inner.inner_loop_command(pl, sl, y_safe, y, f)
-    u = sup.supervise_valve(ps, ss, u, f_d, sl[inner.S_X2], sl[inner.S_X3])
+    u = sup.supervise_valve(ps, ss, u, f_d, sl[inner.S_X2], sl[inner.S_X3], f, y)
     sent, u = inner.valve_command(pl, sl, u, y)
     inner.observer_update(pl, sl, u, y, f)
     return sent

@@ -14,8 +14,8 @@ never the law's estimates k_e_hat, y_e_hat. Two hooks:
   by the setpoint asked for over the impact margin when that is less than one (the impact on
   the stiffest surface then peaks at half the setpoint) until a first touch is over; it stops
   while the piston lags by `lead`; after a loss of contact it holds the last position in
-  contact (creeping impact margin / k_max deeper) for `search_delay`, then searches at most
-  `search_extension` beyond it;
+  contact (creeping impact margin / k_max deeper; after a lift-off not at all) for
+  `search_delay`, then searches at most `search_extension` beyond it;
 - in contact it deepens at most at the contact speed and retreats at most four times as
   fast; while the valve bound below cuts the command it does not run ahead of the piston.
 
@@ -32,7 +32,12 @@ of F_max less a guard and the setpoint plus the impact margin (cylinder model: F
 c y'): at rest F = F_p, so the force cannot be driven past the cap, whatever the law asks;
 an environment that jumps stiffer or rises faster than anything can move pushes the piston
 back, and the force falls to F_p <= F_cap within half a period of the contact's mass-spring
-oscillation.
+oscillation. While holding after a lift-off (the force fell at once from twice the contact
+threshold: the surface left the pad) it also vents the pressure force to the measured one
+within a sample and, with the piston at or beyond the hold, never fills: the pressure that
+pressed on the surface would throw the piston deeper (30 um at 10 N on the nonlinear
+cylinder, whose exhaust cannot pull it back), and a surface back where it was meets the
+piston wherever it went, 9 N above the setpoint at 3e5 N/m.
 
 The approach speed is chosen so that an impact on the stiffest surface of the range stays
 within a margin of the setpoint: a mass M at speed v on a spring k peaks at v sqrt(k M).
@@ -71,7 +76,9 @@ P_FREE_SPEED = 22  # the reference's speed above that [m/s]
 P_BACK_OFF = 14  # "do not press": reference this far above the piston while touching [m]
 P_TOUCH_N = 23  # out of contact, a mean force above this says the pad still touches [N]
 P_TOUCH_ALPHA = 24  # that mean's low-pass coefficient per sample
-N_PARAMS = 25
+P_VENT_RATE = 25  # after a lift-off, F_p' <= this times (F - F_p) (0: off) [1/s]
+P_LIFT_OFF_N = 26  # a contact lost from at least this force at once is a lift-off [N]
+N_PARAMS = 27
 
 TOUCH_TIME_S = 0.05
 """Time constant of the mean force out of contact; it counts from twice this after the loss."""
@@ -91,8 +98,14 @@ S_Y_BEFORE = 11  # piston position and force of the sample before the last in co
 S_F_BEFORE = 12
 S_F_LAST = 13  # force at S_Y_LAST [N]
 S_Y_FREE = 14  # before the first contact: last piston position with no force measured [m]
-N_STATE = 15
+S_LIFTED = 15  # 1 when the last contact ended in a lift-off (the force fell at once)
+S_HOLDING = 16  # 1 while holding after a lift-off (before the search)
+N_STATE = 17
 
+LIFT_OFF_SHARE = 2.0
+"""A contact that ends from a force of at least this times the contact threshold (to under half
+the threshold, in one sample) ended in a lift-off: the surface left the pad. A force that
+fades through the threshold (a pad that still touches a surface that went softer) is not."""
 EXTRAPOLATE_N = 2.0
 """A contact lost while the force fell by more than this in its last sample (a surface that
 jumped stiffer throws the piston off) is held where the last two samples put a force of the
@@ -135,6 +148,8 @@ def build_supervisor_parameters(
     p[P_CONTACT_SPEED] = sup.contact_speed_m_s
     p[P_TOUCH_N] = sup.touch_N
     p[P_TOUCH_ALPHA] = -np.expm1(-dt_s / TOUCH_TIME_S)
+    p[P_VENT_RATE] = 1.0 / dt_s
+    p[P_LIFT_OFF_N] = LIFT_OFF_SHARE * contact_threshold_N
     return p
 
 
@@ -196,7 +211,12 @@ def observe_contact(p: np.ndarray, s: np.ndarray, f: float, y: float) -> bool:
             s[S_F_MEAN] = 0.0  # the mean counts from the loss
             df = s[S_F_BEFORE] - s[S_F_LAST]
             dy = s[S_Y_BEFORE] - s[S_Y_LAST]
-            if df > EXTRAPOLATE_N and dy > 0.0:
+            thrown = df > EXTRAPOLATE_N and dy > 0.0
+            # Lifted off: from at least twice the threshold to under half of it in one
+            # sample, the surface left the pad (a force that fades out is not a lift-off).
+            lifted = not thrown and s[S_F_LAST] >= p[P_LIFT_OFF_N]
+            s[S_LIFTED] = 1.0 if lifted else 0.0
+            if thrown:
                 # Thrown off a surface that jumped stiffer: the last position in contact was
                 # deep in it; hold where the last two samples put the surface.
                 zero = s[S_Y_LAST] - s[S_F_LAST] * dy / df
@@ -219,6 +239,7 @@ def supervise_reference(
     """
     contact = s[S_CONTACT] > 0.5
     previous = s[S_Y_R]
+    s[S_HOLDING] = 0.0
     if f_d <= p[P_CONTACT_N]:
         # Do not press: never deeper than before nor than the piston (so the reference holds
         # against any drift), and leave the surface if touching; before the first contact,
@@ -244,8 +265,14 @@ def supervise_reference(
             touching = s[S_F_MEAN] > p[P_TOUCH_N] and s[S_T_LOST] > 2.0 * TOUCH_TIME_S
             if s[S_T_LOST] < p[P_SEARCH_DELAY] and not touching:
                 # Hold where the contact was lost, creeping only as deep as the stiffest
-                # surface of the range can take within the impact margin.
-                top = min(top, s[S_Y_LAST] + p[P_HOLD_CREEP])
+                # surface of the range can take within the impact margin; after a lift-off
+                # not at all: the surface, back where it was, meets the piston wherever it
+                # went, and the vented piston cannot be pulled back (see supervise_valve).
+                if s[S_LIFTED] > 0.5:
+                    top = min(top, s[S_Y_LAST])
+                    s[S_HOLDING] = 1.0
+                else:
+                    top = min(top, s[S_Y_LAST] + p[P_HOLD_CREEP])
             else:
                 top = min(top, s[S_Y_LAST] + p[P_SEARCH_EXTENSION])
         y_r = min(y_r, top)
@@ -265,7 +292,14 @@ def supervise_reference(
 
 @njit(inline=True)
 def supervise_valve(
-    p: np.ndarray, s: np.ndarray, u: float, f_d: float, v_hat: float, f_p_hat: float
+    p: np.ndarray,
+    s: np.ndarray,
+    u: float,
+    f_d: float,
+    v_hat: float,
+    f_p_hat: float,
+    f: float,
+    y: float,
 ) -> float:
     """The valve command u [V], bounded so that F_p' <= lambda (F_cap - F_p).
 
@@ -276,8 +310,23 @@ def supervise_valve(
     surface that jumps stiffer or rises into the tool pushes the piston back by itself, and
     the force falls to F_p within the contact's half period. (Bounding by the measured
     force instead would dump the chamber and throw the piston off the surface.)
+
+    While holding after a lift-off (f [N] the measured force, y [m] the piston, y_h the
+    hold): F_p' <= lambda_v (f + c max(y_h - y, 0) - F_p), lambda_v = 1 / dt, so that the
+    pressure that pressed on the surface is vented within a sample instead of throwing the
+    piston deeper (the second term lets a piston short of the hold back to it); and with the
+    piston at or beyond the hold the valve does not fill: a fill can only push it deeper, and
+    on the real cylinder the exhaust cannot pull it back (noise-driven fills crept it a
+    further 10-17 um over a 2-10 s hold, 3-5 N at 3e5 N/m).
     """
     cap = min(p[P_F_CAP], f_d + p[P_MARGIN])
     bound = (p[P_CHAMBER] * v_hat + p[P_LAMBDA] * (cap - f_p_hat)) / p[P_GAIN]
     s[S_CAPPED] = 1.0 if u > bound else 0.0
+    if s[S_HOLDING] > 0.5:
+        if p[P_VENT_RATE] > 0.0:
+            target = max(f, 0.0) + p[P_CHAMBER] * max(s[S_Y_R] - y, 0.0)
+            vent = p[P_CHAMBER] * v_hat + p[P_VENT_RATE] * (target - f_p_hat)
+            bound = min(bound, vent / p[P_GAIN])
+        if y >= s[S_Y_R]:
+            bound = min(bound, 0.0)
     return min(u, bound)

@@ -40,12 +40,13 @@ class SupervisorParams:
         and before it is measured the supervisor assumes this one [N/m].
     lead_m: Out of contact the reference is at most this far ahead of the piston [m].
     search_delay_s: After a loss of contact, hold at the last position in contact (creeping
-        at most impact_margin_N / max_stiffness_N_per_m deeper) this long before searching
-        deeper: a surface that comes back where it was under a tool that went on searching
-        meets it deep, faster than anything can move (10 s: the longest lift-off issue 10
-        asks for; a tool 20 mm deep meets a 1e5 N/m surface with 2000 N). While the mean
-        force since the loss stays above `touch_N` the pad still touches (a softer surface,
-        not a lift-off) and the search starts at once [s].
+        at most impact_margin_N / max_stiffness_N_per_m deeper; after a lift-off, the force
+        falling at once from twice the contact threshold, not at all, the pressure vented)
+        this long before searching deeper: a surface that comes back where it was under a
+        tool that went on searching meets it deep, faster than anything can move (10 s: the
+        longest lift-off issue 10 asks for; a tool 20 mm deep meets a 1e5 N/m surface with
+        2000 N). While the mean force since the loss stays above `touch_N` the pad still
+        touches (a softer surface, not a lift-off) and the search starts at once [s].
     search_extension_m: The search extends at most this far beyond the last position in
         contact; None: to the end of the stroke [m].
     force_rate_bound_1_per_s: lambda of F_p' <= lambda (F_cap - F_p) [1/s].

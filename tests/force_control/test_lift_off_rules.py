@@ -1,0 +1,164 @@
+"""The supervisor's lift-off rules, on its kernels and in the closed loop on 3e5 N/m.
+
+A contact lost from at least twice the contact threshold in one sample is a lift-off: the
+hold then does not creep, the valve vents the pressure force to the measured one within a
+sample and never fills with the piston at or beyond the hold. Each rule is checked sample by
+sample on `observe_contact`, `supervise_reference` and `supervise_valve`, then in the closed
+loop with it switched off in the parameter vector; the lift-off situations (3e3-3e5 N/m, both
+plants, 5 noise seeds) are in test_situations.py.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+
+from force_control import ControllerConfig, ForceController, simulation
+from force_control import _supervisor as sup
+from force_control.scenario import parse_scenario
+from force_control.situations import build_cases, build_scenario_table
+
+Y0 = 0.002  # the surface [m]
+MARGIN_N = 5.0
+K_MAX = 3.0e5
+
+
+def _supervisor() -> tuple[np.ndarray, np.ndarray]:
+    p = ForceController(ControllerConfig()).parameters[3].copy()
+    s = np.zeros(sup.N_STATE)
+    sup.reset_supervisor(p, s, 0.0)
+    return p, s
+
+
+def _observe(p: np.ndarray, s: np.ndarray, samples: Iterator[tuple[float, float]]) -> None:
+    for f, y in samples:
+        sup.observe_contact(p, s, f, y)
+
+
+def _lift_off(p: np.ndarray, s: np.ndarray) -> float:
+    """10 N on 3e5 N/m, then the surface leaves: returns the last position in contact."""
+    y = Y0 + 10.0 / K_MAX
+    _observe(p, s, iter([(10.0, y)] * 5 + [(0.0, y)]))
+    return y
+
+
+def test_a_lift_off_is_told_from_a_fading_force_and_from_a_throw() -> None:
+    p, s = _supervisor()
+    _lift_off(p, s)
+    assert s[sup.S_CONTACT] == 0.0
+    assert s[sup.S_LIFTED] == 1.0
+    # A force that fades through the threshold (a surface gone softer under the pad).
+    p, s = _supervisor()
+    _observe(p, s, iter([(f, Y0) for f in (1.5, 1.2, 0.9, 0.7, 0.55, 0.4)]))
+    assert s[sup.S_CONTACT] == 0.0
+    assert s[sup.S_LIFTED] == 0.0
+    # Thrown off a surface that jumped stiffer: 12 N lost in the last sample in contact.
+    p, s = _supervisor()
+    forces = (10.0, 30.0, 20.0, 8.0, 0.0)
+    positions = (2.10e-3, 2.09e-3, 2.06e-3, 2.03e-3, 2.00e-3)
+    _observe(p, s, zip(forces, positions, strict=True))
+    assert s[sup.S_CONTACT] == 0.0
+    assert s[sup.S_LIFTED] == 0.0
+    # Switched off: no loss is a lift-off.
+    p, s = _supervisor()
+    p[sup.P_LIFT_OFF_N] = math.inf
+    _lift_off(p, s)
+    assert s[sup.S_LIFTED] == 0.0
+
+
+def _hold(p: np.ndarray, s: np.ndarray, y: float, samples: int = 100) -> float:
+    """The reference after `samples` of a law that asks to go deeper, nothing touching."""
+    y_r = s[sup.S_Y_R]
+    for _ in range(samples):
+        sup.observe_contact(p, s, 0.0, y)
+        y_r = sup.supervise_reference(p, s, y + 1.0, 0.0, y, 10.0, 10.0)
+    return y_r
+
+
+def test_after_a_lift_off_the_hold_does_not_creep() -> None:
+    p, s = _supervisor()
+    y_last = _lift_off(p, s)
+    s[sup.S_Y_R] = y_last
+    assert _hold(p, s, y_last) == pytest.approx(y_last, abs=1e-12)
+    assert s[sup.S_HOLDING] == 1.0
+    # Any other loss (and a lift-off with the rule off) creeps margin / k_max deeper:
+    # 5 N on a 3e5 N/m surface that comes back where it was.
+    p, s = _supervisor()
+    p[sup.P_LIFT_OFF_N] = math.inf
+    y_last = _lift_off(p, s)
+    s[sup.S_Y_R] = y_last
+    assert _hold(p, s, y_last) == pytest.approx(y_last + MARGIN_N / K_MAX, abs=1e-12)
+    assert s[sup.S_HOLDING] == 0.0
+
+
+def _valve(p: np.ndarray, s: np.ndarray, u: float, f_p: float, y: float) -> float:
+    return sup.supervise_valve(p, s, u, 10.0, 0.0, f_p, 0.0, y)
+
+
+def test_after_a_lift_off_the_valve_vents_within_a_sample_and_does_not_fill() -> None:
+    p, s = _supervisor()
+    y_last = _lift_off(p, s)
+    s[sup.S_Y_R] = y_last
+    _hold(p, s, y_last, 1)
+    g, dt = p[sup.P_GAIN], p[sup.P_DT]
+    # 10 N of pressure force and nothing touching: the command that takes F_p to 0 in dt
+    # (the law asked to fill).
+    assert _valve(p, s, 0.5, 10.0, y_last) == pytest.approx(-10.0 / dt / g)
+    # Vented (the observer's F_p 0.4 N under the truth, the friction's share): no fill at
+    # the hold, a fill of the chamber's stiffness times the distance short of it.
+    assert _valve(p, s, 0.5, -0.4, y_last) == 0.0
+    assert _valve(p, s, -0.2, -0.4, y_last) == -0.2
+    short = 20e-6
+    expected = (p[sup.P_CHAMBER] * short + 0.4) / dt / g
+    assert _valve(p, s, 0.5, -0.4, y_last - short) == pytest.approx(expected)
+    # Switched off: the vent; the law's fill is only bounded by the force cap.
+    p[sup.P_VENT_RATE] = 0.0
+    assert _valve(p, s, -0.01, 10.0, y_last) == -0.01
+    s[sup.S_HOLDING] = 0.0
+    assert _valve(p, s, 0.5, -0.4, y_last) == pytest.approx(p[sup.P_LAMBDA] * 15.4 / g)
+
+
+def _re_contact_peak_N(
+    monkeypatch: pytest.MonkeyPatch, plant: str, length_s: float, switch: dict[int, float]
+) -> float:
+    """Noise-free re-contact peak above F_d after a lift-off at 3e5 N/m, rules switched."""
+
+    class Switched(ForceController):
+        def __init__(self, config: ControllerConfig) -> None:
+            super().__init__(config)
+            for index, value in switch.items():
+                self.parameters[3][index] = value
+
+    monkeypatch.setattr(simulation, "ForceController", Switched)
+    name = f"{length_s:g} s at k_e 300000, back 0 mm deeper"
+    case = next(c for c in build_cases() if c.situation == "lift-off" and c.name == name)
+    table = build_scenario_table(case, plant, 0)
+    table["sensor"]["noise_rms_N"] = 0.0
+    trace = parse_scenario(table, "<lift-off>").simulate()
+    back = trace.t_s >= 2.0 + length_s
+    return float(np.max(trace.f_contact_N[back])) - 10.0
+
+
+@pytest.mark.parametrize(
+    ("plant", "length_s", "switch", "rules_off_N"),
+    [
+        # All three rules off (no loss is a lift-off): the piston held 16.7 um deeper, the
+        # nonlinear one crept a further 30-40 um on residual pressure and noise-free fills.
+        ("stated", 0.02, {sup.P_LIFT_OFF_N: math.inf}, 6.5),
+        ("nonlinear", 10.0, {sup.P_LIFT_OFF_N: math.inf}, 8.0),
+        # The vent off: the 10 N of pressure throws the piston 20-30 um deeper.
+        ("nonlinear", 0.02, {sup.P_VENT_RATE: 0.0}, 6.0),
+    ],
+)
+def test_the_rules_keep_a_re_contact_on_the_stiffest_surface_within_the_margin(
+    monkeypatch: pytest.MonkeyPatch,
+    plant: str,
+    length_s: float,
+    switch: dict[int, float],
+    rules_off_N: float,
+) -> None:
+    assert _re_contact_peak_N(monkeypatch, plant, length_s, {}) <= MARGIN_N - 0.5
+    assert _re_contact_peak_N(monkeypatch, plant, length_s, switch) > rules_off_N
