@@ -66,7 +66,6 @@ KNOWN_FAILURES: dict[str, dict[tuple[str, str, str], float]] = {
         ("stiffness change", "x10 at k_e 3000, F_d 10, over 0 ms", "settle ±0.5 N [s]"): 0.523,
         ("stiffness change", "x10 at k_e 30000, F_d 4, over 50 ms", "settle ±0.5 N [s]"): 0.622,
         ("stiffness change", "x10 at k_e 30000, F_d 10, over 0 ms", "settle ±0.5 N [s]"): 0.602,
-        ("lift-off", "10 s at k_e 100000, back 0 mm deeper", "peak - F_d [N]"): 5.07,
         ("moving surface", "receding 2 mm/s, k_e 30000", "max abs error [N]"): 10,
         ("moving surface", "approaching 2 mm/s, k_e 30000", "max abs error [N]"): 5.26,
         ("moving surface", "receding 5 mm/s, k_e 30000", "max abs error [N]"): 10,
