@@ -22,9 +22,10 @@ never the law's estimates k_e_hat, y_e_hat. Two hooks:
 `observe_contact` keeps the contact state (with hysteresis) and the secant stiffness k_s the
 law is scaled with: at the first onset F over the travel since the last sample with no force,
 then Delta F / Delta y over the last force change of 0.5 N, then 2 N, in the same sense as the
-motion, clamped to the stiffness range; a force that falls while the piston goes deeper (a
-softer surface) sets it to at most the default and measures again after 0.5 N. It is
-measured, not estimated, and it plays no part in any bound.
+motion, each re-measure within a factor SECANT_RATIO of the last, clamped to the stiffness
+range; a force that falls while the piston goes deeper (a softer surface) sets it to at most
+the default and measures again after 0.5 N. It is measured, not estimated, and it plays no
+part in any bound.
 
 `supervise_valve` bounds the valve command so that the pressure force F_p (the observer's,
 from the measured position and force) obeys F_p' <= lambda (F_cap - F_p), F_cap the smaller
@@ -92,6 +93,11 @@ S_F_BEFORE = 12
 S_F_LAST = 13  # force at S_Y_LAST [N]
 S_Y_FREE = 14  # before the first contact: last piston position with no force measured [m]
 N_STATE = 15
+
+SECANT_RATIO = 3.0
+"""In contact a re-measured secant is at most this factor from the last one (the first one at
+an onset is not limited): a surface that moves under the pad changes the force with the piston
+nearly still, which one window read as k_max. A 10x stiffness change takes three windows."""
 
 EXTRAPOLATE_N = 2.0
 """A contact lost while the force fell by more than this in its last sample (a surface that
@@ -184,7 +190,15 @@ def observe_contact(p: np.ndarray, s: np.ndarray, f: float, y: float) -> bool:
         step = 0.5 if s[S_SECANT_SET] < 0.5 else 2.0
         if abs(df) > step:
             if df * dy > 0.0:
-                s[S_K_SECANT] = min(max(df / dy, p[P_K_LOW]), p[P_K_HIGH])
+                k_new = df / dy
+                if s[S_SECANT_SET] > 0.5:
+                    # A re-measure moves it by at most SECANT_RATIO: a surface that moves
+                    # under the pad changes the force with the piston nearly still, and one
+                    # window read k_max (the law's gain 10x too low: a surface approaching
+                    # at 2 mm/s held the force at the cap, 10 N over F_d).
+                    ratio = SECANT_RATIO
+                    k_new = min(max(k_new, s[S_K_SECANT] / ratio), ratio * s[S_K_SECANT])
+                s[S_K_SECANT] = min(max(k_new, p[P_K_LOW]), p[P_K_HIGH])
                 s[S_SECANT_SET] = 1.0
             elif df < 0.0:
                 # The surface went softer under the pad: unknown again, as at an onset.

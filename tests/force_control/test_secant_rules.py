@@ -1,0 +1,52 @@
+"""The supervisor's secant stiffness re-measured in contact, on the `observe_contact` kernel.
+
+Checked sample by sample; the situation it is for (a surface approaching at 2 mm/s, whose
+force rise with the piston nearly still read k_max) is in test_situations.py.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from force_control import ControllerConfig, ForceController
+from force_control import _supervisor as sup
+
+
+def _in_contact(k_s: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """Supervisor parameters, a state in contact at 10 N with secant k_s, the piston [m]."""
+    ps = ForceController(ControllerConfig()).parameters[3]
+    ss = np.zeros(sup.N_STATE)
+    sup.reset_supervisor(ps, ss, 0.0)
+    y = 0.0023
+    sup.observe_contact(ps, ss, 10.0, y)  # onset
+    ss[sup.S_K_SECANT], ss[sup.S_SECANT_SET] = k_s, 1.0
+    return ps, ss, y
+
+
+def _secant_after_rise(k_s: float, rise_N: float, travel_m: float) -> float:
+    """The secant after the force rose by rise_N over 10 samples as the piston went travel_m
+    deeper [N/m]."""
+    ps, ss, y = _in_contact(k_s)
+    for i in range(1, 11):
+        sup.observe_contact(ps, ss, 10.0 + rise_N * i / 10, y + travel_m * i / 10)
+    return float(ss[sup.S_K_SECANT])
+
+
+def test_a_re_measured_secant_moves_by_at_most_its_ratio() -> None:
+    # 3 N over 1 um (a surface that rose under a nearly still piston): the plain secant is
+    # 3e6, clamped to the range's 3e5; limited, it is 3 times the last.
+    k_s = _secant_after_rise(3.0e4, 3.0, 1.0e-6)
+    np.testing.assert_allclose(k_s, sup.SECANT_RATIO * 3.0e4)
+    assert k_s < ForceController(ControllerConfig()).parameters[3][sup.P_K_HIGH]
+    # Softer by more than the ratio (3 N over 1 mm: 3000 N/m): a third of the last.
+    np.testing.assert_allclose(_secant_after_rise(3.0e4, 3.0, 1.0e-3), 3.0e4 / sup.SECANT_RATIO)
+    # Within the ratio the measurement is taken as it is.
+    np.testing.assert_allclose(_secant_after_rise(3.0e4, 3.0, 50.0e-6), 6.0e4)
+
+
+def test_the_first_secant_of_a_contact_is_not_limited() -> None:
+    ps, ss, y = _in_contact(3.0e4)
+    ss[sup.S_SECANT_SET] = 0.0  # not measured yet in this contact (as after an onset)
+    for i in range(1, 11):
+        sup.observe_contact(ps, ss, 10.0 + 0.1 * i, y + 0.2e-6 * i)
+    np.testing.assert_allclose(ss[sup.S_K_SECANT], ps[sup.P_K_HIGH])  # 1 N / 2 um, clamped
