@@ -11,9 +11,10 @@ filter's own layout is `_impedance_law`'s. One step:
        base' = v_s + (w_i (F_d - F) + F_d') / k_s,   v_s' = w_v w_i (F_d - F) / k_s,
    pulled towards Eq. 25's target at rate w_t by at most trust / k_s; y_f is the force-error
    impedance filter (Eq. 16) on (F_d - F) k_ref / k_s. Anti-windup: more than WINDUP_N above
-   the setpoint, a base deeper than the piston is put back to it and v_s holds; v_s integrates
-   only errors within VELOCITY_BAND_N. Out of contact the law asks to go on (the supervisor
-   sets how fast and how far).
+   the setpoint, a base deeper than the piston is put back to it and v_s holds (takes the
+   retreating piston's velocity while the supervisor caps the valve: the surface carries the
+   piston); v_s integrates only errors within VELOCITY_BAND_N. Out of contact the law asks to
+   go on (the supervisor sets how fast and how far).
 Nothing downstream (inner loop, supervisor) reads k_e_hat: a wrong estimate moves the
 reference by at most trust / k_s; it cannot change a gain or a safety bound.
 """
@@ -55,12 +56,14 @@ S_Y_D = 4  # last target [m]
 S_Y_I = 5  # the reference's base: the integral of the force error [m]
 S_F_PREVIOUS = 6  # setpoint of the last sample [N]
 S_V_S = 7  # the surface's velocity along the axis, as the loop sees it [m/s]
-N_STATE = 8
+S_Y_PREVIOUS = 8  # the piston's position at the last sample [m]
+N_STATE = 9
 
 WINDUP_N = 3.0
 """Above the setpoint by more than this [N] (30 times the noise's rms), a base deeper than the
-piston is wound up: it is put back to the piston and v_s holds (see `adaptive_step`). 2 N cost
-a nonlinear F_d = 2 N hold at 3e5 N/m its steady state (the impact is 2 N above F_d)."""
+piston is wound up: it is put back to the piston and v_s holds, or takes the piston's velocity
+while the supervisor caps the valve and the piston retreats (see `adaptive_step`). 2 N cost a
+nonlinear F_d = 2 N hold at 3e5 N/m its steady state (the impact is 2 N above F_d)."""
 VELOCITY_BAND_N = 8.0
 """v_s integrates the force error only while it is within this [N]: integrating a larger one (a
 10x stiffness drop loads 9 N over 3 mm) winds v_s to its bound, the force overshoots and
@@ -136,13 +139,15 @@ def adaptive_step(
     onset: bool,
     y_r_previous: float,
     k_measured: float,
+    capped: bool,
 ) -> float:
     """One sample of the adaptive law: returns y_r [m] (pi, si: the impedance filter's).
 
     `k_measured` is the supervisor's secant stiffness [N/m], a measurement: it scales the
     force error wherever it moves the reference, so that no gain depends on k_e_hat.
     The error is taken against `f_lagged`, the setpoint lagged as the sensor lags the force
-    (f_d without a lag); the setpoint's change is fed forward from f_d.
+    (f_d without a lag); the setpoint's change is fed forward from f_d. `capped`: the
+    supervisor cut the last valve command at its force cap (a measurement-side flag too).
     """
     if contact:
         estimator_step(p, s, f, y, onset)
@@ -156,6 +161,7 @@ def adaptive_step(
         si[imp.S_Y_F] = 0.0
         si[imp.S_V_F] = 0.0
         s[S_F_PREVIOUS] = f_d
+        s[S_Y_PREVIOUS] = y
     e = f_lagged - f
     if contact:
         # Type-2 loop: the base moves at the surface's velocity v_s (integrated from the force
@@ -171,6 +177,14 @@ def adaptive_step(
             # 0 once they unwind (a 10x stiffening on the nonlinear cylinder: 15 N at the
             # cap for 0.2 s, then a loss of contact).
             s[S_Y_I] = y
+            if capped:
+                # The valve is held at the force cap and the surface carries the piston back:
+                # the piston's velocity is the surface's. Holding v_s there kept a surface
+                # approaching at 5 mm/s at the cap (5.5 N over F_d) for as long as it moved:
+                # the base, put back to the piston each sample, never led it by the inner
+                # loop's ramp lag (3 v / p, 75 um at 5 mm/s).
+                v_piston = (y - s[S_Y_PREVIOUS]) / dt
+                s[S_V_S] = max(min(v_piston, 0.0), -p[P_V_MAX])
         elif abs(e) < VELOCITY_BAND_N:
             # v_s follows a surface that moves; a larger error is a transient (a loading, a
             # change of stiffness) that the proportional path takes.
@@ -182,6 +196,7 @@ def adaptive_step(
         base += p[P_DT] * p[P_TRUST_W] * min(max(y_d - base, -band), band)
         s[S_Y_I] = base
     s[S_F_PREVIOUS] = f_d
+    s[S_Y_PREVIOUS] = y
     if not contact:
         # Out of contact the force says nothing: go on towards the surface; the supervisor
         # sets the speed and how far.

@@ -111,8 +111,9 @@ def controller_step(
         # reference ran ahead of it (the position loop's lag 3 v / p: 45 um at 3 mm/s, 13 N on
         # 3e5 N/m); at a re-contact from the reference held during the loss.
         start = y if onset and first else ss[sup.S_Y_R]
+        capped = ss[sup.S_CAPPED] > 0.5  # the last valve command was cut at the force cap
         y_r = ada.adaptive_step(
-            pa, sa, pi, si, f_d, sf[S_F_LAGGED], f, y, contact, onset, start, k_s
+            pa, sa, pi, si, f_d, sf[S_F_LAGGED], f, y, contact, onset, start, k_s, capped
         )
         target = sa[ada.S_Y_I]
     else:

@@ -24,8 +24,8 @@ law is scaled with: at the first onset F over the travel since the last sample w
 then Delta F / Delta y over the last force change of 0.5 N, then 2 N, in the same sense as the
 motion, each re-measure within a factor SECANT_RATIO of the last, clamped to the stiffness
 range; a force that falls while the piston goes deeper (a softer surface) sets it to at most
-the default and measures again after 0.5 N. It is measured, not estimated, and it plays no
-part in any bound.
+the default, but at most SECANT_RATIO softer, and measures again after 0.5 N. It is measured,
+not estimated, and it plays no part in any bound.
 
 `supervise_valve` bounds the valve command so that the pressure force F_p (the observer's,
 from the measured position and force) obeys F_p' <= lambda (F_cap - F_p), F_cap the smaller
@@ -96,8 +96,9 @@ N_STATE = 15
 
 SECANT_RATIO = 3.0
 """In contact a re-measured secant is at most this factor from the last one (the first one at
-an onset is not limited): a surface that moves under the pad changes the force with the piston
-nearly still, which one window read as k_max. A 10x stiffness change takes three windows."""
+an onset is not limited), and a softer surface sets it at most this factor softer: a surface
+that moves under the pad changes the force with the piston nearly still, which one window read
+as k_max (approaching) or as a softer surface (receding). A 10x change takes three windows."""
 
 EXTRAPOLATE_N = 2.0
 """A contact lost while the force fell by more than this in its last sample (a surface that
@@ -201,8 +202,12 @@ def observe_contact(p: np.ndarray, s: np.ndarray, f: float, y: float) -> bool:
                 s[S_K_SECANT] = min(max(k_new, p[P_K_LOW]), p[P_K_HIGH])
                 s[S_SECANT_SET] = 1.0
             elif df < 0.0:
-                # The surface went softer under the pad: unknown again, as at an onset.
-                s[S_K_SECANT] = min(s[S_K_SECANT], p[P_K_START])
+                # The surface went softer under the pad (or receded): unknown again, as at
+                # an onset, but at most SECANT_RATIO softer than measured. A receding surface
+                # reads as softer; set to the default (3000 N/m at 3e4) the law's gain was
+                # 10x too high and the loop rang at ~40 Hz (2 mm/s: 1.44 N, 0.2 s after).
+                k_s = s[S_K_SECANT]
+                s[S_K_SECANT] = max(min(k_s, p[P_K_START]), k_s / SECANT_RATIO)
                 s[S_SECANT_SET] = 0.0
             s[S_Y_ONSET], s[S_F_ONSET] = y, f
     elif s[S_T_LOST] >= 0.0:

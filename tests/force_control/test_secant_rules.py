@@ -1,7 +1,8 @@
 """The supervisor's secant stiffness re-measured in contact, on the `observe_contact` kernel.
 
-Checked sample by sample; the situation it is for (a surface approaching at 2 mm/s, whose
-force rise with the piston nearly still read k_max) is in test_situations.py.
+Checked sample by sample; the situations they are for (a surface approaching at 2 mm/s, whose
+force rise with the piston nearly still read k_max; one receding, read as a softer surface) are
+in test_situations.py.
 """
 
 from __future__ import annotations
@@ -50,3 +51,14 @@ def test_the_first_secant_of_a_contact_is_not_limited() -> None:
     for i in range(1, 11):
         sup.observe_contact(ps, ss, 10.0 + 0.1 * i, y + 0.2e-6 * i)
     np.testing.assert_allclose(ss[sup.S_K_SECANT], ps[sup.P_K_HIGH])  # 1 N / 2 um, clamped
+
+
+def test_a_surface_that_reads_softer_sets_the_secant_at_most_its_ratio_softer() -> None:
+    # The force falls 2.1 N while the piston goes 7 um deeper (a receding surface, or a softer
+    # one): unknown again, at most the default (3000 N/m), but at most 3 times softer.
+    ps, ss, y = _in_contact(3.0e4)
+    for i in range(1, 8):
+        sup.observe_contact(ps, ss, 10.0 - 0.3 * i, y + 1.0e-6 * i)
+    assert ss[sup.S_SECANT_SET] == 0.0
+    np.testing.assert_allclose(ss[sup.S_K_SECANT], 3.0e4 / sup.SECANT_RATIO)
+    assert ps[sup.P_K_START] < 3.0e4 / sup.SECANT_RATIO  # the rule, not the default, binds

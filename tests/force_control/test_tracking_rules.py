@@ -1,7 +1,8 @@
 """The adaptive law's anti-windup and the band of its surface-velocity state, on the kernel.
 
 Checked sample by sample on `adaptive_step` itself; the situations they are for (a 10x
-stiffening, a 10x drop, re-contact) are in test_situations.py.
+stiffening, a 10x drop, re-contact, a surface approaching at 5 mm/s) are in
+test_situations.py.
 """
 
 from __future__ import annotations
@@ -12,13 +13,23 @@ from force_control import ControllerConfig, ForceController
 from force_control import _adaptive_law as ada
 
 
-def _adaptive_step(f: float, y: float, base: float, v_s: float) -> np.ndarray:
+def _adaptive_step(
+    f: float,
+    y: float,
+    base: float,
+    v_s: float,
+    *,
+    capped: bool = False,
+    y_previous: float | None = None,
+) -> np.ndarray:
+    """One contact sample at F_d = 10 N, k_s = 3e4 N/m; the piston was at y_previous [m]."""
     controller = ForceController(ControllerConfig())
     pa, pi = controller.parameters[2], controller.parameters[1]
     sa, si = np.zeros(ada.N_STATE), np.zeros(controller.state[1].size)
     ada.reset_adaptive(sa, 3.0e4, 0.002)
     sa[ada.S_Y_I], sa[ada.S_V_S], sa[ada.S_F_PREVIOUS] = base, v_s, 10.0
-    ada.adaptive_step(pa, sa, pi, si, 10.0, 10.0, f, y, True, False, base, 3.0e4)
+    sa[ada.S_Y_PREVIOUS] = y if y_previous is None else y_previous
+    ada.adaptive_step(pa, sa, pi, si, 10.0, 10.0, f, y, True, False, base, 3.0e4, capped)
     return sa
 
 
@@ -41,3 +52,20 @@ def test_the_surface_velocity_integrates_only_errors_within_its_band() -> None:
     assert _adaptive_step(6.0, y, y, 0.0)[ada.S_V_S] > 0.0  # 4 N under F_d
     assert _adaptive_step(1.0, y, y, 0.0)[ada.S_V_S] == 0.0  # 9 N under: a transient
     assert _adaptive_step(1.0, y, y, 0.0)[ada.S_Y_I] > y  # which the proportional path takes
+
+
+def test_at_the_force_cap_a_piston_carried_back_gives_the_surface_velocity() -> None:
+    y, dt = 0.00205, 1.0e-3  # the default controller's sample [s]
+    back = y + 5.0e-3 * dt  # the piston retreated 5 um over the last sample: 5 mm/s
+    # Pressing 5 N too hard with the base ahead of the piston, the valve at the cap: the
+    # surface carries the piston; v_s takes its velocity (the base is back at the piston).
+    carried = _adaptive_step(15.0, y, y + 0.2e-3, 0.0, capped=True, y_previous=back)
+    np.testing.assert_allclose(carried[ada.S_V_S], -5.0e-3, rtol=1e-9)
+    # The base restarts at the piston and retreats by v_s dt plus w_i dt 5 N / k_s (5 + 5 um).
+    assert y - 10.2e-6 < carried[ada.S_Y_I] < y - 9.8e-6
+    # The same sample with the valve free: v_s holds (the stiffening rule alone).
+    free = _adaptive_step(15.0, y, y + 0.2e-3, 0.0, capped=False, y_previous=back)
+    assert free[ada.S_V_S] == 0.0
+    # A piston going deeper at the cap says nothing about an approaching surface: v_s = 0.
+    deeper = _adaptive_step(15.0, y, y + 0.2e-3, -1.0e-3, capped=True, y_previous=y - 5.0e-6)
+    assert deeper[ada.S_V_S] == 0.0
