@@ -24,7 +24,7 @@ law is scaled with: at the first onset F over the travel since the last sample w
 then Delta F / Delta y over the last force change of 0.5 N, then 2 N, in the same sense as the
 motion, each re-measure within a factor SECANT_RATIO of the last, clamped to the stiffness
 range; a force that falls while the piston goes deeper (a softer surface) sets it to at most
-the default, but at most SECANT_RATIO softer, and measures again after 0.5 N. It is measured,
+the default, but at most SECANT_RATIO softer, and measures again after 2 N. It is measured,
 not estimated, and it plays no part in any bound.
 
 `supervise_valve` bounds the valve command so that the pressure force F_p (the observer's,
@@ -202,13 +202,13 @@ def observe_contact(p: np.ndarray, s: np.ndarray, f: float, y: float) -> bool:
                 s[S_K_SECANT] = min(max(k_new, p[P_K_LOW]), p[P_K_HIGH])
                 s[S_SECANT_SET] = 1.0
             elif df < 0.0:
-                # The surface went softer under the pad (or receded): unknown again, as at
-                # an onset, but at most SECANT_RATIO softer than measured. A receding surface
-                # reads as softer; set to the default (3000 N/m at 3e4) the law's gain was
-                # 10x too high and the loop rang at ~40 Hz (2 mm/s: 1.44 N, 0.2 s after).
+                # The surface went softer under the pad (or receded): at most the default,
+                # but at most SECANT_RATIO softer than measured, and the next re-measure is
+                # limited as well. A receding surface reads as softer: set to the default
+                # (3000 N/m at 3e4) and measured afresh after 0.5 N, the law's gain went 10x
+                # too high and the loop rang at ~40 Hz (2 mm/s: 1.44 N, 3.5 N nonlinear).
                 k_s = s[S_K_SECANT]
                 s[S_K_SECANT] = max(min(k_s, p[P_K_START]), k_s / SECANT_RATIO)
-                s[S_SECANT_SET] = 0.0
             s[S_Y_ONSET], s[S_F_ONSET] = y, f
     elif s[S_T_LOST] >= 0.0:
         if s[S_CONTACT] > 0.5:

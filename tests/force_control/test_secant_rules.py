@@ -55,10 +55,15 @@ def test_the_first_secant_of_a_contact_is_not_limited() -> None:
 
 def test_a_surface_that_reads_softer_sets_the_secant_at_most_its_ratio_softer() -> None:
     # The force falls 2.1 N while the piston goes 7 um deeper (a receding surface, or a softer
-    # one): unknown again, at most the default (3000 N/m), but at most 3 times softer.
+    # one): at most the default (3000 N/m), but at most 3 times softer.
     ps, ss, y = _in_contact(3.0e4)
     for i in range(1, 8):
         sup.observe_contact(ps, ss, 10.0 - 0.3 * i, y + 1.0e-6 * i)
-    assert ss[sup.S_SECANT_SET] == 0.0
     np.testing.assert_allclose(ss[sup.S_K_SECANT], 3.0e4 / sup.SECANT_RATIO)
     assert ps[sup.P_K_START] < 3.0e4 / sup.SECANT_RATIO  # the rule, not the default, binds
+    # The next re-measure is limited too: 2.5 N over 1 um (the surface came back up under
+    # the piston) reads 3 times the last, not the range's 3e5 a fresh measurement would.
+    f, y = 10.0 - 0.3 * 7, y + 7.0e-6
+    for i in range(1, 11):
+        sup.observe_contact(ps, ss, f + 0.25 * i, y + 0.1e-6 * i)
+    np.testing.assert_allclose(ss[sup.S_K_SECANT], 3.0e4)
