@@ -11,7 +11,10 @@ polish's force rms fell from 0.668 to 0.440 N, its peak from 10.76 to 10.19 N); 
 branch s5-contact (first contact from the piston, approach secant; again only force figures and
 force columns changed: the polish's rms 0.440 -> 0.453 N, from its first 60 ms, where the force
 now rests at the impact's 2.2 N for 40 ms before it loads, and reaches 9.9 N 0.1 s sooner; its
-steady part is 0.5 % lower; peak 10.19 N; it also took main's new report keys and columns).
+steady part is 0.5 % lower; peak 10.19 N; it also took main's new report keys and columns);
+retaken in session 6 after the secant rule and anti-windup, v_s's rule behind a moving
+setpoint, the lift-off hold and the secant ratio (again only force figures and columns: polish
+rms 0.4525 -> 0.4540 N, peak 10.19 N).
 Runtimes, the job's source path and the program's hash (its header names the job file) are
 left out; every other number of report.json is kept, with every 5000th trajectory and force row.
 """
