@@ -73,6 +73,10 @@ creeps back. 5 N cost the nonlinear re-contact after 0.5 s at 1e5 N/m its settli
 no target (worst of 5 seeds, every situation)."""
 
 
+CARRIED_MAX_M_S = 0.01
+"""At the force cap a piston carried back slower than this [m/s] moves with the surface (its
+velocity is v_s); faster, it was thrown back by a stiffening and v_s holds (twice the 5 mm/s of
+issue 10's moving surfaces)."""
 SETPOINT_STILL_N_PER_S = 1.0
 """A setpoint changing slower than this [N/s] stands, for v_s (a shaped setpoint's tail; the
 loop's lag behind 1 N/s is ~0.1 N, within the noise)."""
@@ -191,7 +195,12 @@ def adaptive_step(
                 # the base, put back to the piston each sample, never led it by the inner
                 # loop's ramp lag (3 v / p, 75 um at 5 mm/s).
                 v_piston = (y - s[S_Y_PREVIOUS]) / dt
-                s[S_V_S] = max(min(v_piston, 0.0), -p[P_V_MAX])
+                if v_piston >= -CARRIED_MAX_M_S:
+                    s[S_V_S] = min(v_piston, 0.0)
+                # Thrown back faster than a surface moves under the pad, it is a stiffening
+                # (x10 over 50 ms: up to 26 mm/s): v_s holds. Taken as v_s, it reached its
+                # -20 mm/s bound and stayed there once the cap let go (nonlinear x10 at
+                # 3000 N/m over 50 ms, F_d 4: settled in 0.536 s, 0.481 s with the hold).
         elif abs(e) < VELOCITY_BAND_N and (
             abs(f_d - s[S_F_PREVIOUS]) <= SETPOINT_STILL_N_PER_S * p[P_DT]
             or (f_d - s[S_F_PREVIOUS]) * e < 0.0

@@ -80,6 +80,10 @@ def test_at_the_force_cap_a_piston_carried_back_gives_the_surface_velocity() -> 
     # The same sample with the valve free: v_s holds (the stiffening rule alone).
     free = _adaptive_step(15.0, y, y + 0.2e-3, 0.0, capped=False, y_previous=back)
     assert free[ada.S_V_S] == 0.0
+    # Thrown back at 26 mm/s (a stiffening, faster than a surface moves): v_s holds.
+    thrown = y + 26.0e-3 * dt
+    held = _adaptive_step(15.0, y, y + 0.2e-3, -1.0e-3, capped=True, y_previous=thrown)
+    assert held[ada.S_V_S] == -1.0e-3
     # A piston going deeper at the cap says nothing about an approaching surface: v_s = 0.
     deeper = _adaptive_step(15.0, y, y + 0.2e-3, -1.0e-3, capped=True, y_previous=y - 5.0e-6)
     assert deeper[ada.S_V_S] == 0.0
