@@ -15,7 +15,10 @@ code from the cache, ~0.2 s; llvmlite's finalisers run whenever the collector fr
 is not raised there: an exception in the middle of llvmlite's bookkeeping leaves a native object
 disposed twice or half linked (a run stopped 10 ms into its export crashed with SIGSEGV or
 "free(): double free", 2 in ~100 tries). It is recorded and raised `RETRY_S` later, once the
-main thread is out of that code (SIGALRM re-delivers it).
+main thread is out of that code (SIGALRM re-delivers it; the block takes SIGALRM and the real
+interval timer for itself), or at once after `FRAGILE_MAX_S` or at a second signal (a cold
+cache compiles for seconds: the user who insists is not ignored). A signal is raised once:
+`check()` and `deferred()` cancel a pending retry.
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ import os
 import signal
 import sys
 import threading
+import time
 from collections.abc import Iterator
 from pathlib import Path
 from types import FrameType
@@ -58,9 +62,12 @@ LANDED: list[Path] = []
 """Folders a run landed in since `handling()` began (the CLI's line after a late signal)."""
 
 
-_state = {"deferring": 0, "raised": False}
+_state = {"deferring": 0, "raised": False, "fragile_since": -1.0}
 RETRY_S = 0.01
 """How soon a signal that came inside numba or llvmlite is tried again [s]."""
+FRAGILE_MAX_S = 5.0
+"""A signal waits at most this long for numba or llvmlite to finish [s] (a kernel compiled on
+a cold cache takes seconds): then, or at a second signal, it is raised where the code is."""
 _FRAGILE = (f"{os.sep}numba{os.sep}", f"{os.sep}llvmlite{os.sep}")
 
 
@@ -73,14 +80,29 @@ def _in_fragile_code(frame: FrameType | None) -> bool:
     return False
 
 
+def _cancel_retry() -> None:
+    if threading.current_thread() is threading.main_thread():
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
+
+
+def _raise_once() -> None:
+    """Raise the first recorded signal; it is not raised again (a pending retry is cancelled)."""
+    _cancel_retry()
+    _state["raised"] = True
+    raise Interrupted(_received[0])
+
+
 def _raise_if_due(frame: FrameType | None) -> None:
     if _state["raised"] or _state["deferring"] or not _received:
         return
-    if _in_fragile_code(frame):
-        signal.setitimer(signal.ITIMER_REAL, RETRY_S)  # again once out of it
-        return
-    _state["raised"] = True
-    raise Interrupted(_received[0])
+    if _in_fragile_code(frame) and len(_received) == 1:
+        now = time.monotonic()
+        if _state["fragile_since"] < 0.0:
+            _state["fragile_since"] = now
+        if now - _state["fragile_since"] < FRAGILE_MAX_S:
+            signal.setitimer(signal.ITIMER_REAL, RETRY_S)  # again once out of it
+            return
+    _raise_once()
 
 
 def _handler(signum: int, frame: FrameType | None) -> None:
@@ -100,7 +122,7 @@ def received() -> int | None:
 def check() -> None:
     """Raise `Interrupted` if a signal was recorded (even one whose exception was swallowed)."""
     if _received:
-        raise Interrupted(_received[0])
+        _raise_once()
 
 
 @contextlib.contextmanager
@@ -131,19 +153,19 @@ def handling(*, exiting: bool = False) -> Iterator[None]:
     sys.unraisablehook = unraisable
     _received.clear()
     LANDED.clear()
-    _state.update(deferring=0, raised=False)
+    _state.update(deferring=0, raised=False, fragile_since=-1.0)
     try:
         yield
     finally:
+        signal.setitimer(signal.ITIMER_REAL, 0.0)  # first: no retry fires in here
+        signal.signal(signal.SIGALRM, previous_alarm)
         for s, handler in previous.items():
             signal.signal(s, signal.SIG_IGN if exiting else handler)
-        signal.setitimer(signal.ITIMER_REAL, 0.0)
-        signal.signal(signal.SIGALRM, previous_alarm)
         signal.signal(signal.SIGXFSZ, previous_xfsz)
         sys.unraisablehook = previous_hook
         # Outside the block nothing is recorded: a later run in this process starts clean.
         _received.clear()
-        _state.update(deferring=0, raised=False)
+        _state.update(deferring=0, raised=False, fragile_since=-1.0)
 
 
 @contextlib.contextmanager
@@ -160,8 +182,7 @@ def deferred() -> Iterator[None]:
     finally:
         _state["deferring"] -= 1
     if _received and not _state["raised"] and not _state["deferring"]:
-        _state["raised"] = True
-        raise Interrupted(_received[0])
+        _raise_once()
 
 
 def reset_in_child() -> None:

@@ -311,6 +311,24 @@ def test_a_signal_inside_numba_or_llvmlite_is_raised_once_out_of_it(
     assert "interrupted by SIGINT" in capsys.readouterr().err
 
 
+def test_a_deferred_signal_is_raised_once_and_a_second_one_at_once() -> None:
+    busy = _code_in("numba")["busy"]
+    steps: list[str] = []
+    send = lambda: os.kill(os.getpid(), signal.SIGINT)  # noqa: E731
+    with interrupts.handling():
+        with pytest.raises(interrupts.Interrupted):
+            busy(0.0, time.monotonic, steps, send)  # type: ignore[operator]  # retry armed
+            interrupts.check()  # the next stage raises it first ...
+        time.sleep(0.05)  # ... and the armed retry must not raise it again here
+    assert steps == ["the fragile code went on"]
+    # The user who insists: a second signal inside the fragile code is raised there.
+    steps.clear()
+    twice = lambda: [os.kill(os.getpid(), signal.SIGINT) for _ in range(2)]  # noqa: E731
+    with interrupts.handling(), pytest.raises(interrupts.Interrupted):
+        busy(0.2, time.monotonic, steps, twice)  # type: ignore[operator]
+    assert steps == []
+
+
 @pytest.mark.parametrize(
     "path",
     [
