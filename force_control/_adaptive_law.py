@@ -196,7 +196,8 @@ def adaptive_step(
                 # loop's ramp lag (3 v / p, 75 um at 5 mm/s).
                 v_piston = (y - s[S_Y_PREVIOUS]) / dt
                 if v_piston >= -CARRIED_MAX_M_S:
-                    s[S_V_S] = min(v_piston, 0.0)
+                    # (a piston that stands or goes deeper: no surface carries it, v_s = 0)
+                    s[S_V_S] = max(min(v_piston, 0.0), -p[P_V_MAX])
                 # Thrown back faster than a surface moves under the pad, it is a stiffening
                 # (x10 over 50 ms: up to 26 mm/s): v_s holds. Taken as v_s, it reached its
                 # -20 mm/s bound and stayed there once the cap let go (nonlinear x10 at
