@@ -12,11 +12,12 @@ filter's own layout is `_impedance_law`'s. One step:
    pulled towards Eq. 25's target at rate w_t by at most trust / k_s; y_f is the force-error
    impedance filter (Eq. 16) on (F_d - F) k_ref / k_s. Anti-windup: more than WINDUP_N above
    the setpoint, a base deeper than the piston is put back to it and v_s holds (takes the
-   retreating piston's velocity while the supervisor caps the valve: the surface carries the
-   piston); v_s integrates only errors within VELOCITY_BAND_N and, while the setpoint moves
-   faster than SETPOINT_STILL_N_PER_S, only errors against its motion (its change is fed
-   forward; an error behind a moving setpoint is the loop's lag, not a moving surface). Out of
-   contact the law asks to go on (the supervisor sets how fast and how far).
+   retreating piston's velocity, if under CARRIED_MAX_M_S, while the supervisor caps the valve:
+   the surface carries the piston); v_s integrates only errors within VELOCITY_BAND_N and,
+   while the setpoint moves faster than SETPOINT_STILL_N_PER_S, only errors against its motion
+   (its change is fed forward; an error behind a moving setpoint is the loop's lag, not a
+   moving surface). Out of contact the law asks to go on (the supervisor sets how fast and
+   how far).
 Nothing downstream (inner loop, supervisor) reads k_e_hat: a wrong estimate moves the
 reference by at most trust / k_s; it cannot change a gain or a safety bound.
 """

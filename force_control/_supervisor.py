@@ -212,8 +212,8 @@ def observe_contact(p: np.ndarray, s: np.ndarray, f: float, y: float) -> bool:
                     # under the pad changes the force with the piston nearly still, and one
                     # window read k_max (the law's gain 10x too low: a surface approaching
                     # at 2 mm/s held the force at the cap, 10 N over F_d).
-                    ratio = SECANT_RATIO
-                    k_new = min(max(k_new, s[S_K_SECANT] / ratio), ratio * s[S_K_SECANT])
+                    k_s = s[S_K_SECANT]
+                    k_new = min(max(k_new, k_s / SECANT_RATIO), SECANT_RATIO * k_s)
                 s[S_K_SECANT] = min(max(k_new, p[P_K_LOW]), p[P_K_HIGH])
                 s[S_SECANT_SET] = 1.0
             elif df < 0.0:

@@ -71,6 +71,10 @@ a cold cache takes seconds): then, or at a second signal, it is raised where the
 _FRAGILE = (f"{os.sep}numba{os.sep}", f"{os.sep}llvmlite{os.sep}")
 
 
+def _reset_state() -> None:
+    _state.update(deferring=0, raised=False, fragile_since=-1.0)
+
+
 def _in_fragile_code(frame: FrameType | None) -> bool:
     """Whether the main thread is inside numba's or llvmlite's Python code."""
     while frame is not None:
@@ -153,7 +157,7 @@ def handling(*, exiting: bool = False) -> Iterator[None]:
     sys.unraisablehook = unraisable
     _received.clear()
     LANDED.clear()
-    _state.update(deferring=0, raised=False, fragile_since=-1.0)
+    _reset_state()
     try:
         yield
     finally:
@@ -165,7 +169,7 @@ def handling(*, exiting: bool = False) -> Iterator[None]:
         sys.unraisablehook = previous_hook
         # Outside the block nothing is recorded: a later run in this process starts clean.
         _received.clear()
-        _state.update(deferring=0, raised=False, fragile_since=-1.0)
+        _reset_state()
 
 
 @contextlib.contextmanager
