@@ -7,7 +7,8 @@ to the machine would run reads part by part:
     law                     `_impedance_law.impedance_step` (ordinary, fixed y_d) or
                             `_adaptive_law.adaptive_step` (estimates, Eq. 25 target)
     supervisor              `_supervisor`: reference limits, then the valve bound
-    inner loop              `_inner_loop`: PVA feedback on an observer, which is then
+    inner loop              `_inner_loop`: PVA feedback on a Kalman filter of (y, y', F_p,
+                            F_e), corrected with the sample's measurements, then
                             predicted with the command actually sent
 
 `Controller` bundles the vectors as a tuple (P_front, P_impedance, P_adaptive, P_supervisor,
@@ -126,10 +127,11 @@ def controller_step(
             sa[ada.S_Y_I] = y_safe  # the law's base does not run ahead of what was sent
             target = y_safe
         imp.hold_reference(si, y_safe, target)
-    u = inner.inner_loop_command(pl, sl, y_safe, y, f)
+    inner.observer_correct(pl, sl, y, f)
+    u = inner.inner_loop_command(pl, sl, y_safe, y)
     u = sup.supervise_valve(ps, ss, u, f_d, sl[inner.S_X2], sl[inner.S_X3], f, y)
     sent, u = inner.valve_command(pl, sl, u, y)
-    inner.observer_update(pl, sl, u, y, f)
+    inner.observer_predict(pl, sl, u)
     return sent
 
 
@@ -185,8 +187,8 @@ def run_linear_loop(
         in_contact = gap > 0.0
         f_true = k_e[k] * gap if in_contact else 0.0
         if k % hold == 0:  # a new sensor reading; held until the next
-            f_meas = f_true + noise[k]
-        u = controller_step(params, states, f_meas, x1, f_d[k])
+            f_meas = f_true + noise[k, 0]
+        u = controller_step(params, states, f_meas, x1 + noise[k, 1], f_d[k])
         record_sample(out, k, states, f_true, f_meas, x1, u)
         m = mode[k] if in_contact else 0
         w = (k_e[k] * y_e[k] if in_contact else 0.0) + disturbance[k]

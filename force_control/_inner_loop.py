@@ -7,7 +7,17 @@ They never use the estimate k_e_hat: with k_0 = 0 a stiffer contact only adds k_
 term of M s^3 + 3 p M s^2 + (3 p^2 M + k_e) s + p^3 M, which stays Hurwitz for every k_e >= 0;
 a gain scheduled on k_e_hat turns K_v negative (and the loop unstable) once the estimate is
 stiffer than 3 p^2 M - c, which is what issue 10 measured.
-The observer estimates (y, y', F_p) from the measured position and the measured force.
+
+The observer is a steady-state Kalman filter of (y, y', F_p, F_e) (`ForceController`'s
+`build_observer`): each sample it is corrected with the measured position and force
+(`observer_correct`), the command is computed from the corrected estimate, and it is predicted
+with the command actually sent (`observer_predict`). The acceleration fed back is the
+estimate's (F_p - f y' - F_e) / M. With the measured force as the observer's input and in that
+acceleration (before session 7) the loop passed the sensor's noise into the pressure: 74 % of
+it reached the contact force at 3e5 N/m (a gain of 2.5 at 10-20 Hz, where the position loop's
+slow pole in stiff contact cannot pull it back); the filter weighs the force by its noise
+against the position's and passes 46 % (linearised inner loop, `test_observer.py`; 14 % if
+the position's noise were 0.1 um rather than the 3 um it is designed for).
 
 Valve compensation (`valve_command`, when the cylinder's flow characteristic is known): the
 loop is designed on F_p' = g U; the real valve's g depends on the sense of the flow and on the
@@ -33,31 +43,32 @@ P_K_A = 3
 P_K_V = 4
 P_K_P = 5
 P_U_LIMIT = 6
-P_AO = 7  # observer A (3x3, row-major), then B (3x2: u, F), then L (3)
-P_BO = 16
-P_LO = 22
-P_STROKE = 25  # end stops at 0 and here [m]
-P_COMPENSATE = 26  # 1: scale the command by the valve's flow characteristic
-P_SUPPLY = 27  # [Pa]
-P_ATMOSPHERE = 28  # [Pa]
-P_AREA = 29  # A_a [m^2]
-P_DEAD_VOLUME = 30  # [m^3]
-P_KAPPA = 31  # heat capacity ratio
-P_CRITICAL = 32  # critical pressure ratio
-P_CHOKED = 33  # flow function, choked (per unit area, upstream pressure, sqrt(R T))
-P_SUBSONIC = 34  # its subsonic coefficient
-P_FILL_REFERENCE = 35  # fill flow per unit area / volume at the operating point
-N_PARAMS = 36
+P_AO = 7  # observer A (4x4, row-major), then B (4: u), then the Kalman gain K (4x2: y, F)
+P_BO = 23
+P_KO = 27
+P_STROKE = 35  # end stops at 0 and here [m]
+P_COMPENSATE = 36  # 1: scale the command by the valve's flow characteristic
+P_SUPPLY = 37  # [Pa]
+P_ATMOSPHERE = 38  # [Pa]
+P_AREA = 39  # A_a [m^2]
+P_DEAD_VOLUME = 40  # [m^3]
+P_KAPPA = 41  # heat capacity ratio
+P_CRITICAL = 42  # critical pressure ratio
+P_CHOKED = 43  # flow function, choked (per unit area, upstream pressure, sqrt(R T))
+P_SUBSONIC = 44  # its subsonic coefficient
+P_FILL_REFERENCE = 45  # fill flow per unit area / volume at the operating point
+N_PARAMS = 46
 
 MAX_VALVE_FACTOR = 20.0
 """The valve compensation scales a command by at most this (near the atmosphere the exhaust
 fades: at 8 the residual pressure crept the held piston 50 µm deeper in 10 s)."""
 
-S_X1 = 0  # observed piston position [m], velocity [m/s], pressure force [N]
+S_X1 = 0  # observed piston position [m], velocity [m/s], pressure force [N], contact force [N]
 S_X2 = 1
 S_X3 = 2
-S_U = 3  # last valve command [V]
-N_STATE = 4
+S_X4 = 3
+S_U = 4  # last valve command [V]
+N_STATE = 5
 
 
 def build_inner_loop_parameters(
@@ -89,9 +100,9 @@ def build_inner_loop_parameters(
     out[P_K_V] = (3.0 * p * p * m - c - design_stiffness_N_per_m) / g
     out[P_K_P] = p**3 * m / g
     out[P_U_LIMIT] = valve_limit_V
-    out[P_AO : P_AO + 9] = observer_a.ravel()
-    out[P_BO : P_BO + 6] = observer_b.ravel()
-    out[P_LO : P_LO + 3] = observer_gain
+    out[P_AO : P_AO + 16] = observer_a.ravel()
+    out[P_BO : P_BO + 4] = observer_b.ravel()
+    out[P_KO : P_KO + 8] = observer_gain.ravel()
     out[P_STROKE] = stroke_m
     if valve_flow is not None:
         v, k = valve_flow, valve_flow.heat_capacity_ratio
@@ -125,16 +136,20 @@ def _flow(p: np.ndarray, upstream: float, downstream: float) -> float:
 
 @njit(inline=True)
 def reset_inner_loop(s: np.ndarray, y0: float) -> None:
-    """At rest at y0 [m], no pressure force."""
+    """At rest at y0 [m], no pressure force, no contact force."""
     s[:] = 0.0
     s[S_X1] = y0
 
 
 @njit(inline=True)
-def inner_loop_command(p: np.ndarray, s: np.ndarray, y_r: float, y: float, f: float) -> float:
-    """Valve command [V] that drives the piston to y_r [m]; y [m] and f [N] measured."""
-    x2, x3 = s[S_X2], s[S_X3]
-    acceleration = (x3 - p[P_DAMPING] * x2 - f) / p[P_MASS]
+def inner_loop_command(p: np.ndarray, s: np.ndarray, y_r: float, y: float) -> float:
+    """Valve command [V] that drives the piston to y_r [m]; y [m] measured.
+
+    The acceleration fed back is the observer's (F_p - f y' - F_e) / M (corrected with this
+    sample's measurements by `observer_correct`), not one computed from the raw force.
+    """
+    x2, x3, x4 = s[S_X2], s[S_X3], s[S_X4]
+    acceleration = (x3 - p[P_DAMPING] * x2 - x4) / p[P_MASS]
     u = p[P_K_P] * (y_r - y) - p[P_K_V] * x2 - p[P_K_A] * acceleration
     return min(max(u, -p[P_U_LIMIT]), p[P_U_LIMIT])
 
@@ -159,21 +174,29 @@ def valve_command(p: np.ndarray, s: np.ndarray, u: float, y: float) -> tuple[flo
 
 
 @njit(inline=True)
-def observer_update(p: np.ndarray, s: np.ndarray, u: float, y: float, f: float) -> None:
-    """Predict the observer for the next sample from the command u [V] actually sent."""
-    s[S_U] = u
-    x1, x2, x3 = s[S_X1], s[S_X2], s[S_X3]
-    r = y - x1
-    a, b, lo = P_AO, P_BO, P_LO
-    n1 = p[a] * x1 + p[a + 1] * x2 + p[a + 2] * x3 + p[b] * u + p[b + 1] * f + p[lo] * r
-    n2 = p[a + 3] * x1 + p[a + 4] * x2 + p[a + 5] * x3 + p[b + 2] * u + p[b + 3] * f
-    n2 += p[lo + 1] * r
-    n3 = p[a + 6] * x1 + p[a + 7] * x2 + p[a + 8] * x3 + p[b + 4] * u + p[b + 5] * f
-    n3 += p[lo + 2] * r
+def observer_correct(p: np.ndarray, s: np.ndarray, y: float, f: float) -> None:
+    """Correct the predicted state with this sample's position y [m] and force f [N]."""
+    r_y = y - s[S_X1]
+    r_f = f - s[S_X4]
+    k = P_KO
+    for i in range(4):
+        s[S_X1 + i] += p[k + 2 * i] * r_y + p[k + 2 * i + 1] * r_f
     if y <= 0.0:
         # On the top stop the stop's force is unmodelled: the piston rests there with the
-        # pressure force at most the contact force, not where the model's prediction drifts.
-        n1, n2, n3 = 0.0, max(n2, 0.0), min(n3, f)
+        # pressure force at most the contact force, not where the model's estimate drifts.
+        s[S_X1], s[S_X2], s[S_X3], s[S_X4] = 0.0, max(s[S_X2], 0.0), min(s[S_X3], f), f
     elif y >= p[P_STROKE]:
-        n1, n2, n3 = p[P_STROKE], min(n2, 0.0), max(n3, f)
-    s[S_X1], s[S_X2], s[S_X3] = n1, n2, n3
+        s[S_X1], s[S_X2], s[S_X3], s[S_X4] = p[P_STROKE], min(s[S_X2], 0.0), max(s[S_X3], f), f
+
+
+@njit(inline=True)
+def observer_predict(p: np.ndarray, s: np.ndarray, u: float) -> None:
+    """Predict the observer for the next sample from the command u [V] actually sent."""
+    s[S_U] = u
+    x1, x2, x3, x4 = s[S_X1], s[S_X2], s[S_X3], s[S_X4]
+    a, b = P_AO, P_BO
+    n1 = p[a] * x1 + p[a + 1] * x2 + p[a + 2] * x3 + p[a + 3] * x4 + p[b] * u
+    n2 = p[a + 4] * x1 + p[a + 5] * x2 + p[a + 6] * x3 + p[a + 7] * x4 + p[b + 1] * u
+    n3 = p[a + 8] * x1 + p[a + 9] * x2 + p[a + 10] * x3 + p[a + 11] * x4 + p[b + 2] * u
+    n4 = p[a + 12] * x1 + p[a + 13] * x2 + p[a + 14] * x3 + p[a + 15] * x4 + p[b + 3] * u
+    s[S_X1], s[S_X2], s[S_X3], s[S_X4] = n1, n2, n3, n4

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg import expm
+from scipy.linalg import expm, solve_discrete_are
 
 from force_control import _control_law as law
 from force_control._adaptive_law import N_STATE as N_ADAPTIVE_STATE
@@ -53,6 +53,9 @@ force feedback (the integral w_i and the impedance filter's input) by 1 / (1 + t
 loop's least damped mode, at 35-60 rad/s, has a few degrees of phase to spare at 3e5 N/m
 (zeta 0.31 without lag); a 20 Hz filter (8 ms) made it unstable (zeta -0.03), 200 Hz sampling
 (2 ms) left zeta 0.16. Scaled, zeta >= 0.33 / 0.43 at 500-3e5 N/m (linearised loop)."""
+FORCE_NOISE_FLOOR_N = 0.02
+"""The observer's force noise is the sensor's stated noise, but at least this [N]: a sensor
+stated noise-free would otherwise be believed sample by sample."""
 SETPOINT_JUMP_RATE_N_PER_S = 200.0
 """A setpoint that changes faster than this is a step and is shaped; slower, fed forward."""
 
@@ -107,6 +110,52 @@ class ControllerConfig:
         """Controller period [s]."""
         return 1.0 / self.rate_hz
 
+    def build_observer(self) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """The observer of (y, y', F_p, F_e): exact-ZOH A (4x4), B (4) and Kalman gain (4x2).
+
+        Model: M y'' = F_p - f y' - F_e, F_p' = g U - c y' - leak F_p, F_e and the model's
+        error on F_p random walks (the position loop's drift parameters); measured y (the
+        sensor's stated position noise, at least the position loop's) and F (the sensor's noise,
+        at least FORCE_NOISE_FLOOR_N). The contact's
+        stiffness is not in the model: F_e is whatever the measurements say it is.
+        """
+        model, dt, loop = self.model, self.dt_s, self.position_loop
+        m, f, c, g = (
+            model.mass_kg,
+            model.damping_N_s_per_m,
+            model.stiffness_N_per_m,
+            model.force_rate_gain_N_per_V_s,
+        )
+        a = np.array(
+            [
+                [0.0, 1.0, 0.0, 0.0],
+                [0.0, -f / m, 1.0 / m, -1.0 / m],
+                [0.0, -c, -model.leak_rate_1_per_s, 0.0],
+                [0.0, 0.0, 0.0, 0.0],
+            ]
+        )
+        block = np.zeros((5, 5))
+        block[:4, :4] = a
+        block[2, 4] = g
+        e = expm(block * dt)
+        ad, bd = e[:4, :4], e[:4, 4]
+        hold = self.sensor.compute_hold(self.rate_hz)
+        sigma_f = max(self.sensor.noise_rms_N, FORCE_NOISE_FLOOR_N)
+        q_p = loop.pressure_force_drift_N_per_sqrt_s
+        q_e = loop.contact_force_drift_N_per_sqrt_s
+        q = np.diag([0.0, 0.0, q_p**2 * dt, q_e**2 * dt])
+        # A reading held over `hold` samples is used `hold` times: its variance counts as many.
+        sigma_y = max(self.sensor.position_noise_rms_m, loop.position_noise_rms_m)
+        r = np.diag([sigma_y**2, sigma_f**2 * hold])
+        try:
+            gain = design_kalman_gain(ad, q, r)
+        except ValueError as exc:
+            raise ScenarioError(
+                f"position_loop: no observer for this cylinder model at rate {self.rate_hz:g} Hz "
+                f"({exc})"
+            ) from exc
+        return ad, bd, gain
+
     def build_parameters(self) -> tuple[FloatArray, ...]:
         """The kernels' parameter vectors: (front end, impedance, adaptive, supervisor, inner)."""
         dt = self.dt_s
@@ -151,35 +200,12 @@ class ControllerConfig:
         )
         if supervisor[P_SUP_APPROACH] == 0.0:
             supervisor[P_SUP_APPROACH] = 1e3  # no limit: the law drives the approach
-        # Observer of (y, y', F_p) with inputs (u, F_e): exact ZOH, poles placed in z.
-        m, f, c, g = (
-            model.mass_kg,
-            model.damping_N_s_per_m,
-            model.stiffness_N_per_m,
-            model.force_rate_gain_N_per_V_s,
-        )
-        ao = np.array(
-            [[0.0, 1.0, 0.0], [0.0, -f / m, 1.0 / m], [0.0, -c, -model.leak_rate_1_per_s]]
-        )
-        bo = np.array([[0.0, 0.0], [0.0, -1.0 / m], [g, 0.0]])
-        block = np.zeros((5, 5))
-        block[:3, :3] = ao
-        block[:3, 3:] = bo
-        e = expm(block * dt)
-        ad, bd = e[:3, :3], e[:3, 3:]
-        poles = np.exp(-loop.observer_pole_rad_s * dt * np.array([1.0, 1.1, 1.2]))
-        try:
-            gain = place_observer_poles(ad, poles)
-        except ValueError as exc:
-            raise ScenarioError(
-                f"position_loop.observer_pole_rad_s = {loop.observer_pole_rad_s}: cannot place "
-                f"the observer's poles at rate {self.rate_hz} Hz ({exc})"
-            ) from exc
+        ad, bd, gain = self.build_observer()
         inner = build_inner_loop_parameters(
-            mass_kg=m,
-            damping_N_s_per_m=f,
-            stiffness_N_per_m=c,
-            force_rate_gain_N_per_V_s=g,
+            mass_kg=model.mass_kg,
+            damping_N_s_per_m=model.damping_N_s_per_m,
+            stiffness_N_per_m=model.stiffness_N_per_m,
+            force_rate_gain_N_per_V_s=model.force_rate_gain_N_per_V_s,
             pole_rad_s=loop.pole_rad_s,
             design_stiffness_N_per_m=loop.design_stiffness_N_per_m,
             valve_limit_V=loop.valve_limit_V,
@@ -195,39 +221,26 @@ class ControllerConfig:
         return vectors
 
 
-def place_observer_poles(ad: FloatArray, poles: FloatArray) -> FloatArray:
-    """Gain L (3) of the observer x' = Ad x + ... + L (y - x_1): eig(Ad - L e_1^T) = poles.
+def design_kalman_gain(ad: FloatArray, q: FloatArray, r: FloatArray) -> FloatArray:
+    """The steady-state Kalman gain K (4x2) of the filtered form x = x_pred + K (z - C x_pred).
 
-    Ackermann's formula on the dual pair (Ad^T, e_1), written for N = Ad - I and the poles
-    less 1 (the same gain: shifting A and the poles by I changes neither side), with the
-    observability matrix's columns scaled to unit norm: at a 1-10 kHz rate Ad is within
-    1e-3 of the identity, and [b, Ad b, Ad^2 b] would be singular to working precision.
-    (scipy.signal.place_poles gives the same gain, test; importing scipy.signal costs ~0.8 s
-    of every run.)
+    `ad` is the observer's transition over a sample, `q` the process noise covariance per
+    sample, `r` the measurement noise covariance of z = (y, F_e).
 
     Raises:
-        ValueError: The pair is not observable, or the placed poles are off.
+        ValueError: No stabilising solution (the model is not observable from y and F).
     """
-    n = ad.shape[0]
-    shifted = ad.T - np.eye(n)
-    b = np.zeros(n)
-    b[0] = 1.0
-    columns = [b]
-    for _ in range(n - 1):
-        columns.append(shifted @ columns[-1])
-    w = np.column_stack(columns)
-    scale = np.linalg.norm(w, axis=0)
-    if np.any(scale == 0.0) or np.linalg.cond(w / scale) > 1e12:
-        raise ValueError("the observer's output does not see every state (not observable)")
-    phi = np.eye(n)
-    for pole in poles:
-        phi = phi @ (shifted - (pole - 1.0) * np.eye(n))
-    # K = e_n^T W^-1 phi(N): solve with the scaled columns, then undo the scaling.
-    row = np.linalg.solve((w / scale).T, np.eye(n)[:, -1]) / scale[-1]
-    gain = row @ phi
-    placed = np.sort(np.linalg.eigvals(ad - np.outer(gain, b)).real)
-    if not np.allclose(placed, np.sort(poles), rtol=0.0, atol=1e-9):
-        raise ValueError(f"placed poles {placed} differ from the requested {np.sort(poles)}")
+    c = np.zeros((2, 4))
+    c[0, 0] = 1.0
+    c[1, 3] = 1.0
+    try:
+        p = solve_discrete_are(ad.T, c.T, q, r)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise ValueError(f"no steady-state Kalman gain ({exc})") from exc
+    gain = p @ c.T @ np.linalg.inv(c @ p @ c.T + r)
+    closed = ad - ad @ gain @ c
+    if not np.all(np.isfinite(gain)) or np.max(np.abs(np.linalg.eigvals(closed))) >= 1.0:
+        raise ValueError("the Kalman gain does not give a stable observer")
     return gain
 
 

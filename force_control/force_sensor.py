@@ -1,4 +1,8 @@
-"""The force sensor between flange and cylinder: noise and an optional low-pass filter."""
+"""The sensors the controller reads: the force sensor and the piston position's noise.
+
+The force sensor sits between flange and cylinder (noise, an optional low-pass filter, its
+rate); the piston's position is read every sample, exactly unless a noise is given.
+"""
 
 from __future__ import annotations
 
@@ -21,12 +25,16 @@ class ForceSensorParams:
         sample_rate_hz: Rate at which the sensor delivers a new reading, held in between; an
             integer fraction of the controller's rate (0: every controller sample) [Hz].
         seed: Seed of the noise generator (a run is reproducible).
+        position_noise_rms_m: White noise on the piston position the controller reads, every
+            sample (0: exact); the observer is designed for `position_loop.position_noise_rms_m`
+            whatever this is [m].
     """
 
     noise_rms_N: float = param(0.0, "N", ge=0.0, le=100.0)
     cutoff_hz: float = param(0.0, "Hz", ge=0.0, le=1e6)
     sample_rate_hz: float = param(0.0, "Hz", ge=0.0, le=1e6)
     seed: int = param(0, ge=0, le=2**32 - 1)
+    position_noise_rms_m: float = param(0.0, "m", ge=0.0, le=1e-3)
 
     def __post_init__(self) -> None:
         check_fields(self, ScenarioError)

@@ -332,7 +332,7 @@ def run_nonlinear_loop(
         gap = x[0] - y_e[k]
         f_true = k_e[k] * gap if gap > 0.0 else 0.0
         if k % hold == 0:  # a new sensor reading; held until the next
-            f_meas = f_true + noise[k]
-        u = controller_step(params, states, f_meas, x[0], f_d[k])
+            f_meas = f_true + noise[k, 0]
+        u = controller_step(params, states, f_meas, x[0] + noise[k, 1], f_d[k])
         record_sample(out, k, states, f_true, f_meas, x[0], u)
         _rk4_steps(c, x, u, k_e[k], y_e[k], disturbance[k], dt / n_sub, n_sub)

@@ -129,7 +129,9 @@ def simulate_signals(
     d = np.zeros(n) if disturbance_N is None else np.ascontiguousarray(disturbance_N, dtype=float)
     t: FloatArray = np.arange(n) * dt  # type: ignore[assignment]  # numpy stubs: floating[Any]
     rng = np.random.default_rng(config.sensor.seed)
-    noise = config.sensor.noise_rms_N * rng.standard_normal(n)
+    noise = np.empty((n, 2))  # on the force [N], on the position [m]
+    noise[:, 0] = config.sensor.noise_rms_N * rng.standard_normal(n)
+    noise[:, 1] = config.sensor.position_noise_rms_m * rng.standard_normal(n)
     hold = config.sensor.compute_hold(config.rate_hz)
     controller = ForceController(config)
     controller.reset(initial_position_m)

@@ -162,9 +162,9 @@ def test_valve_compensation_gives_the_design_gain_both_ways() -> None:
         "pole_rad_s": 200.0,
         "design_stiffness_N_per_m": 5e4,
         "valve_limit_V": 10.0,
-        "observer_a": np.eye(3),
-        "observer_b": np.zeros((3, 2)),
-        "observer_gain": np.zeros(3),
+        "observer_a": np.eye(4),
+        "observer_b": np.zeros(4),
+        "observer_gain": np.zeros((4, 2)),
         "stroke_m": 0.03,
     }
     p = build_inner_loop_parameters(**kwargs, valve_flow=design.valve_flow)

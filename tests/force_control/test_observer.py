@@ -1,37 +1,98 @@
-"""The position loop's observer gain: Ackermann's formula against scipy's pole placement."""
+"""The position loop's observer: a steady-state Kalman filter of (y, y', F_p, F_e).
+
+The gain is checked against the Kalman recursion run to convergence, and the inner loop it closes
+(law frozen, y_r fixed) against a contact of any stiffness: the model has no contact stiffness
+(F_e is a random walk), so stability for every k_e is a property of the design, not a given.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.linalg import expm
-from scipy.signal import place_poles
 
-from force_control.force_controller import place_observer_poles
-from force_control.pneumatic_plant import build_stated_model
+from force_control import _inner_loop as inner
+from force_control.force_controller import ControllerConfig, design_kalman_gain
+from force_control.force_sensor import ForceSensorParams
 
-
-def _plant(rate_hz: float) -> np.ndarray:
-    model = build_stated_model()
-    m, f, c = model.mass_kg, model.damping_N_s_per_m, model.stiffness_N_per_m
-    ao = np.array([[0.0, 1.0, 0.0], [0.0, -f / m, 1.0 / m], [0.0, -c, -model.leak_rate_1_per_s]])
-    return expm(ao / rate_hz)
+C = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
 
 
-@pytest.mark.parametrize("rate_hz", [200.0, 1000.0, 10000.0, 50000.0])
-@pytest.mark.parametrize("pole_rad_s", [50.0, 200.0, 800.0])
-def test_gain_equals_scipys_and_places_the_poles(rate_hz: float, pole_rad_s: float) -> None:
-    ad = _plant(rate_hz)
-    poles = np.exp(-pole_rad_s / rate_hz * np.array([1.0, 1.1, 1.2]))
-    gain = place_observer_poles(ad, poles)
-    reference = place_poles(ad.T, np.array([[1.0], [0.0], [0.0]]), poles).gain_matrix.T[:, 0]
-    np.testing.assert_allclose(gain, reference, rtol=1e-7)
-    placed = np.linalg.eigvals(ad - np.outer(gain, [1.0, 0.0, 0.0]))
-    np.testing.assert_allclose(np.sort(placed.real), np.sort(poles), atol=1e-10)
-    np.testing.assert_allclose(placed.imag, 0.0, atol=1e-7)
+def _kalman_by_recursion(ad: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
+    p = np.eye(4)
+    for _ in range(200_000):
+        gain = p @ C.T @ np.linalg.inv(C @ p @ C.T + r)
+        nxt = ad @ (p - gain @ C @ p) @ ad.T + q
+        if np.allclose(nxt, p, rtol=1e-12, atol=0.0):
+            break
+        p = nxt
+    return p @ C.T @ np.linalg.inv(C @ p @ C.T + r)
 
 
-def test_an_unobservable_pair_is_refused() -> None:
-    ad = np.diag([0.9, 0.8, 0.7])  # the first state's measurement sees neither of the others
-    with pytest.raises(ValueError, match="not observable"):
-        place_observer_poles(ad, np.array([0.5, 0.6, 0.7]))
+@pytest.mark.parametrize("rate_hz", [200.0, 1000.0, 10000.0])
+def test_gain_is_the_limit_of_the_kalman_recursion(rate_hz: float) -> None:
+    config = ControllerConfig(rate_hz=rate_hz, setpoint_bandwidth_rad_s=0.0)
+    ad, _, gain = config.build_observer()
+    dt, loop = config.dt_s, config.position_loop
+    q = np.diag(
+        [
+            0.0,
+            0.0,
+            loop.pressure_force_drift_N_per_sqrt_s**2 * dt,
+            loop.contact_force_drift_N_per_sqrt_s**2 * dt,
+        ]
+    )
+    r = np.diag([loop.position_noise_rms_m**2, 0.02**2])  # the noise floor: a sensor without
+    np.testing.assert_allclose(gain, _kalman_by_recursion(ad, q, r), rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(design_kalman_gain(ad, q, r), gain, rtol=1e-12)
+
+
+def _inner_loop_in_contact(config: ControllerConfig, k_e: float) -> tuple[np.ndarray, np.ndarray]:
+    """Closed inner loop on the linear plant against a spring k_e: (A, B of the sensor noise)."""
+    pl = config.build_parameters()[4]
+    model, dt = config.model, config.dt_s
+    m, f = model.mass_kg, model.damping_N_s_per_m
+    k_a, k_v, k_p = pl[inner.P_K_A], pl[inner.P_K_V], pl[inner.P_K_P]
+    a4 = pl[inner.P_AO : inner.P_AO + 16].reshape(4, 4)
+    b4 = pl[inner.P_BO : inner.P_BO + 4]
+    gain = pl[inner.P_KO : inner.P_KO + 8].reshape(4, 2)
+    ad, bd = model.discretize(dt, k_e)
+    z_x = np.zeros((2, 3))
+    z_x[0, 0], z_x[1, 0] = 1.0, k_e  # measured (y, F) from the plant's state, plus noise on F
+    correct = np.eye(4) - gain @ C
+    k_hat = np.array([0.0, -k_v + k_a * f / m, -k_a / m, k_a / m])  # u on the estimate
+    u_x = -k_p * np.array([1.0, 0.0, 0.0]) + k_hat @ gain @ z_x
+    u_prior, u_noise = k_hat @ correct, k_hat @ gain[:, 1]
+    a = np.zeros((7, 7))
+    b = np.zeros(7)
+    a[:3, :3] = ad + np.outer(bd[:, 0], u_x)
+    a[:3, 3:] = np.outer(bd[:, 0], u_prior)
+    b[:3] = bd[:, 0] * u_noise
+    a[3:, :3] = a4 @ gain @ z_x + np.outer(b4, u_x)
+    a[3:, 3:] = a4 @ correct + np.outer(b4, u_prior)
+    b[3:] = a4 @ gain[:, 1] + b4 * u_noise
+    return a, b
+
+
+@pytest.mark.parametrize("rate_hz", [1000.0, 10000.0])
+@pytest.mark.parametrize("k_e", [0.0, 500.0, 3.0e4, 3.0e5, 1.0e6, 1.0e7])
+def test_the_inner_loop_is_stable_on_every_contact(rate_hz: float, k_e: float) -> None:
+    config = ControllerConfig(rate_hz=rate_hz, setpoint_bandwidth_rad_s=0.0)
+    a, _ = _inner_loop_in_contact(config, k_e)
+    assert np.max(np.abs(np.linalg.eigvals(a))) < 0.9999
+
+
+@pytest.mark.parametrize(("k_e", "share"), [(3.0e4, 0.1), (1.0e5, 0.27), (3.0e5, 0.55)])
+def test_sensor_noise_reaches_the_contact_force_attenuated(k_e: float, share: float) -> None:
+    """0.1 N of sensor noise: 8.2 / 22.5 / 46.3 % of it reaches the contact force at 3e4 / 1e5 /
+    3e5 N/m (designed for 3 um of position noise; for 0.1 um 2.2 / 6.3 / 13.9 %). With the force
+    as the observer's input it was 12 / 35 / 74 % (a gain of 2.5 at 10-20 Hz)."""
+    config = ControllerConfig(sensor=ForceSensorParams(noise_rms_N=0.1))
+    a, b = _inner_loop_in_contact(config, k_e)
+    # the stationary covariance sum_k A^k B B^T A^kT by doubling (the states' scales, metres to
+    # newtons, make scipy's direct Lyapunov solve ill-conditioned)
+    covariance, power = np.outer(b, b) * 0.1**2, a
+    for _ in range(40):
+        covariance = covariance + power @ covariance @ power.T
+        power = power @ power
+    force_rms = k_e * np.sqrt(covariance[0, 0])
+    assert force_rms < share * 0.1

@@ -75,3 +75,33 @@ def test_sensor_sample_rate_holds_readings() -> None:
             Environment(),
             0.1,
         )
+
+
+def test_position_noise_reaches_the_controller_not_the_piston() -> None:
+    """The controller reads y + noise (the kernel equals stepping the object with it); the trace
+    records the piston's true position, and the force noise of a seed is the same with it."""
+    sensor = ForceSensorParams(noise_rms_N=0.1, seed=3, position_noise_rms_m=1e-6)
+    config = ControllerConfig(sensor=sensor)
+    environment = Environment(stiffness=Profile.constant(5000.0), position=Profile.constant(0.002))
+    trace = simulate(config, Profile.constant(10.0), environment, 0.5)
+    quiet = simulate(
+        ControllerConfig(sensor=ForceSensorParams(noise_rms_N=0.1, seed=3)),
+        Profile.constant(10.0),
+        environment,
+        0.5,
+    )
+    np.testing.assert_array_equal(
+        trace.f_measured_N - trace.f_contact_N, quiet.f_measured_N - quiet.f_contact_N
+    )
+    assert not np.allclose(trace.u_valve_V, quiet.u_valve_V)
+
+    rng = np.random.default_rng(3)
+    rng.standard_normal(trace.t_s.size)  # the force's noise is drawn first
+    position_noise = 1e-6 * rng.standard_normal(trace.t_s.size)
+    controller = ForceController(config)
+    for k in range(trace.t_s.size):
+        u = controller.step(trace.f_measured_N[k], trace.y_piston_m[k] + position_noise[k], 10.0)
+        np.testing.assert_allclose(u, trace.u_valve_V[k], rtol=1e-9, atol=1e-12)
+    # the recorded piston is the plant's, not the reading: the reading's second difference
+    # would have an rms of sqrt(6) um
+    assert np.std(np.diff(trace.y_piston_m, 2)) < 0.2 * np.sqrt(6.0) * 1e-6

@@ -14,7 +14,9 @@ now rests at the impact's 2.2 N for 40 ms before it loads, and reaches 9.9 N 0.1
 steady part is 0.5 % lower; peak 10.19 N; it also took main's new report keys and columns);
 retaken in session 6 after the secant rule and anti-windup, v_s's rule behind a moving
 setpoint, the lift-off hold and the secant ratio (again only force figures and columns: polish
-rms 0.4525 -> 0.4540 N, peak 10.19 N).
+rms 0.4525 -> 0.4540 N, peak 10.19 N); retaken in session 7 after the inner loop's observer
+became a Kalman filter of (y, y', F_p, F_e) (only force figures and columns: polish rms
+0.4540 -> 0.4520 N, peak 10.19 -> 10.12 N).
 Runtimes, the job's source path and the program's hash (its header names the job file) are
 left out; every other number of report.json is kept, with every 5000th trajectory and force row.
 """

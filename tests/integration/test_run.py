@@ -69,11 +69,11 @@ def test_default_program_checks_against_its_trajectory(default_run: Path) -> Non
 
 @pytest.mark.xfail(
     strict=True,
-    reason="issue 10: on the nonlinear cylinder (the job default) the force is 1.77 N off F_d "
-    "outside the board/aluminium crossings (bound 1 N) and 3.94 N while crossing (bound 2 N; "
-    "noise seeds 0-4: up to 1.78 / 4.41 N): "
+    reason="issue 10: on the nonlinear cylinder (the job default) the force is 1.72 N off F_d "
+    "outside the board/aluminium crossings (bound 1 N) and 2.21 N while crossing (bound 2 N; "
+    "noise seeds 0-4: up to 1.76 / 3.65 N): "
     "the supervisor's measured secant stiffness, which scales the loop, lags the stiffness "
-    "ramp under the pad (and moves at most 3x per window: 3.19 / 3.29 N without that bound)",
+    "ramp under the pad (and moves at most 3x per window)",
 )
 def test_force_with_height_error_and_board_aluminium_change(tmp_path: Path) -> None:
     job = ROOT / "examples" / "plate_board_aluminium.toml"
