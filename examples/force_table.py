@@ -3,7 +3,8 @@
 Each row is one case of `force_control.situations` (scenario tables in the project's schema, 0.1 N
 rms noise), simulated on the linear (stated) and the nonlinear cylinder; each figure is the worst
 over the seeds, a `!` marks a figure outside its bound.
-Run: `.venv/bin/python examples/force_table.py [--seeds 5] [--out force_table.md]`.
+Run: `.venv/bin/python examples/force_table.py [--seeds 5] [--out force_table.md]
+[--position-noise-m 3e-7]` (the last adds noise to the piston position the controller reads).
 """
 
 from __future__ import annotations
@@ -29,6 +30,12 @@ def main(argv: list[str] | None = None) -> list[str]:
     parser.add_argument("--seeds", type=int, default=5)
     parser.add_argument("--out", type=Path, default=None)
     parser.add_argument("--only", default="", help="only situations whose name contains this")
+    parser.add_argument(
+        "--position-noise-m",
+        type=float,
+        default=0.0,
+        help="noise on the piston position the controller reads [m] (default: exact)",
+    )
     args = parser.parse_args(argv)
     rows = ["| situation | case | plant | worst of seeds (bound) |", "|---|---|---|---|"]
     cases = [c for c in build_cases() if args.only in c.situation]
@@ -36,7 +43,7 @@ def main(argv: list[str] | None = None) -> list[str]:
     summary: dict[tuple[str, str, float, str], list] = {}
     for case in cases:
         for plant, label in PLANTS.items():
-            targets = evaluate(case, plant, range(args.seeds))
+            targets = evaluate(case, plant, range(args.seeds), args.position_noise_m)
             rows.append(f"| {case.situation} | {case.name} | {label} | {_figures(targets)} |")
             print(rows[-1], flush=True)
             for t in targets:

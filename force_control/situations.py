@@ -399,17 +399,28 @@ def build_cases() -> list[Case]:
     ]
 
 
-def build_scenario_table(case: Case, plant: str, seed: int) -> dict[str, Any]:
-    """The case's scenario table on plant "stated" (linear) or "nonlinear", with a seed."""
+def build_scenario_table(
+    case: Case, plant: str, seed: int, position_noise_m: float = 0.0
+) -> dict[str, Any]:
+    """The case's scenario table on plant "stated" (linear) or "nonlinear", with a seed.
+
+    `position_noise_m` [m] adds that noise to the piston position the controller reads (the
+    cases' own tables read it exactly).
+    """
     table = {key: dict(value) for key, value in case.table.items()}
     table["plant"] = {"model": plant}
     table["sensor"] = {**table["sensor"], "seed": seed}
+    if position_noise_m > 0.0:
+        table["sensor"]["position_noise_rms_m"] = position_noise_m
     return table
 
 
-def build_scenario(case: Case, plant: str, seed: int) -> ForceScenario:
+def build_scenario(
+    case: Case, plant: str, seed: int, position_noise_m: float = 0.0
+) -> ForceScenario:
     """The case's scenario (see `build_scenario_table`)."""
-    return parse_scenario(build_scenario_table(case, plant, seed), f"<{case.name}>")
+    table = build_scenario_table(case, plant, seed, position_noise_m)
+    return parse_scenario(table, f"<{case.name}>")
 
 
 def _toml_value(value: Any) -> str:
@@ -435,16 +446,18 @@ def format_toml(table: dict[str, Any], prefix: str = "") -> str:
     return text
 
 
-def run_case(case: Case, plant: str, seed: int) -> list[Target]:
+def run_case(case: Case, plant: str, seed: int, position_noise_m: float = 0.0) -> list[Target]:
     """Simulate the case and judge it."""
-    return case.judge(build_scenario(case, plant, seed).simulate())
+    return case.judge(build_scenario(case, plant, seed, position_noise_m).simulate())
 
 
-def evaluate(case: Case, plant: str, seeds: range = range(5)) -> list[Target]:
+def evaluate(
+    case: Case, plant: str, seeds: range = range(5), position_noise_m: float = 0.0
+) -> list[Target]:
     """The worst of each target over the seeds."""
     worst: dict[str, Target] = {}
     for seed in seeds:
-        for target in run_case(case, plant, seed):
+        for target in run_case(case, plant, seed, position_noise_m):
             old = worst.get(target.name)
             if old is None or (
                 target.value > old.value if target.upper else target.value < old.value
