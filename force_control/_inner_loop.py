@@ -174,13 +174,23 @@ def valve_command(p: np.ndarray, s: np.ndarray, u: float, y: float) -> tuple[flo
 
 
 @njit(inline=True)
-def observer_correct(p: np.ndarray, s: np.ndarray, y: float, f: float) -> None:
-    """Correct the predicted state with this sample's position y [m] and force f [N]."""
+def observer_correct(p: np.ndarray, s: np.ndarray, y: float, f: float, free: bool) -> None:
+    """Correct the predicted state with this sample's position y [m] and force f [N].
+
+    `free`: the contact force is known to be the measured one (the supervisor holds after a
+    lift-off: no surface under the pad). The estimate takes it before the correction, so that
+    the force's fall is not also read as a fall of the pressure force, whose estimate vents the
+    chamber (nonlinear, 0.02 s lift-off at 3e5 N/m: re-contact 8.25 N over F_d, 3.93 with it).
+    """
+    if free:
+        s[S_X4] = f
     r_y = y - s[S_X1]
     r_f = f - s[S_X4]
     k = P_KO
     for i in range(4):
         s[S_X1 + i] += p[k + 2 * i] * r_y + p[k + 2 * i + 1] * r_f
+    if free:
+        s[S_X4] = f
     if y <= 0.0:
         # On the top stop the stop's force is unmodelled: the piston rests there with the
         # pressure force at most the contact force, not where the model's estimate drifts.

@@ -96,3 +96,20 @@ def test_sensor_noise_reaches_the_contact_force_attenuated(k_e: float, share: fl
         power = power @ power
     force_rms = k_e * np.sqrt(covariance[0, 0])
     assert force_rms < share * 0.1
+
+
+def test_a_known_free_pad_takes_the_measured_force_without_moving_the_pressure_force() -> None:
+    """Holding after a lift-off the contact force is the measured one: its fall from 10 N to 0
+    moves the contact-force estimate to it and leaves the pressure force's alone; without the
+    flag the same residual is partly read as a fall of the pressure force."""
+    config = ControllerConfig(sensor=ForceSensorParams(noise_rms_N=0.1))
+    pl = config.build_parameters()[4]
+    estimates = []
+    for free in (True, False):
+        s = np.zeros(inner.N_STATE)
+        s[inner.S_X1], s[inner.S_X3], s[inner.S_X4] = 0.002, 10.0, 10.0
+        inner.observer_correct(pl, s, 0.002, 0.0, free)
+        estimates.append((s[inner.S_X3], s[inner.S_X4]))
+    (p_free, e_free), (p_bound, e_bound) = estimates
+    assert e_free == 0.0 and p_free == 10.0
+    assert e_bound > 1.0 and p_bound < 10.0 - 0.1

@@ -55,7 +55,6 @@ KNOWN_FAILURES: dict[str, dict[tuple[str, str, str], float]] = {
         ("stiffness change", "x10 at k_e 30000, F_d 10, over 0 ms", "settle ±0.5 N [s]"): 0.582,
         ("stiffness change", "x10 at k_e 30000, F_d 10, over 50 ms", "settle ±0.5 N [s]"): 0.634,
         ("stiffness change", "x0.1 at k_e 30000, F_d 10, over 0 ms", "settle ±0.5 N [s]"): 0.675,
-        ("lift-off", "0.02 s at k_e 300000, back 0 mm deeper", "peak - F_d [N]"): 8.25,
         ("moving surface", "receding 5 mm/s, k_e 30000", "max abs error [N]"): 4.02,
         ("sensor", "sample_rate_hz 200, k_e 300000", "overshoot [%]"): 9.69,
         ("sensor", "sample_rate_hz 250, k_e 300000", "overshoot [%]"): 7.73,
