@@ -131,7 +131,7 @@ def controller_step(
     u = inner.inner_loop_command(pl, sl, y_safe, y)
     u = sup.supervise_valve(ps, ss, u, f_d, sl[inner.S_X2], sl[inner.S_X3], f, y)
     sent, u = inner.valve_command(pl, sl, u, y)
-    inner.observer_predict(pl, sl, u)
+    inner.observer_predict(pl, sl, u, y, f)
     return sent
 
 

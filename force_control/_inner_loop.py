@@ -191,17 +191,18 @@ def observer_correct(p: np.ndarray, s: np.ndarray, y: float, f: float, free: boo
         s[S_X1 + i] += p[k + 2 * i] * r_y + p[k + 2 * i + 1] * r_f
     if free:
         s[S_X4] = f
-    if y <= 0.0:
-        # On the top stop the stop's force is unmodelled: the piston rests there with the
-        # pressure force at most the contact force, not where the model's estimate drifts.
-        s[S_X1], s[S_X2], s[S_X3], s[S_X4] = 0.0, max(s[S_X2], 0.0), min(s[S_X3], f), f
-    elif y >= p[P_STROKE]:
-        s[S_X1], s[S_X2], s[S_X3], s[S_X4] = p[P_STROKE], min(s[S_X2], 0.0), max(s[S_X3], f), f
 
 
 @njit(inline=True)
-def observer_predict(p: np.ndarray, s: np.ndarray, u: float) -> None:
-    """Predict the observer for the next sample from the command u [V] actually sent."""
+def observer_predict(p: np.ndarray, s: np.ndarray, u: float, y: float, f: float) -> None:
+    """Predict the observer for the next sample from the command u [V] actually sent.
+
+    On an end stop (y [m] measured there) the prediction is bounded by the force f [N]
+    measured this sample, after this sample's command: bounded before it, a lift-off from
+    the top stop (the surface held the pad there, 13.5 N) left the pressure force's estimate
+    at the fallen force, and the supervisor had nothing to vent (nonlinear re-contact 18.3 N
+    at F_d 10 N, review of session 7; 14.1 N bounded after).
+    """
     s[S_U] = u
     x1, x2, x3, x4 = s[S_X1], s[S_X2], s[S_X3], s[S_X4]
     a, b = P_AO, P_BO
@@ -209,4 +210,10 @@ def observer_predict(p: np.ndarray, s: np.ndarray, u: float) -> None:
     n2 = p[a + 4] * x1 + p[a + 5] * x2 + p[a + 6] * x3 + p[a + 7] * x4 + p[b + 1] * u
     n3 = p[a + 8] * x1 + p[a + 9] * x2 + p[a + 10] * x3 + p[a + 11] * x4 + p[b + 2] * u
     n4 = p[a + 12] * x1 + p[a + 13] * x2 + p[a + 14] * x3 + p[a + 15] * x4 + p[b + 3] * u
+    if y <= 0.0:
+        # On the top stop the stop's force is unmodelled: the piston rests there with the
+        # pressure force at most the contact force, not where the model's prediction drifts.
+        n1, n2, n3, n4 = 0.0, max(n2, 0.0), min(n3, f), f
+    elif y >= p[P_STROKE]:
+        n1, n2, n3, n4 = p[P_STROKE], min(n2, 0.0), max(n3, f), f
     s[S_X1], s[S_X2], s[S_X3], s[S_X4] = n1, n2, n3, n4

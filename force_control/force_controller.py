@@ -20,7 +20,16 @@ from force_control._adaptive_law import S_K_HAT, build_adaptive_parameters, rese
 from force_control._impedance_law import N_STATE as N_IMPEDANCE_STATE
 from force_control._impedance_law import build_impedance_parameters
 from force_control._inner_loop import N_STATE as N_INNER_STATE
-from force_control._inner_loop import build_inner_loop_parameters, reset_inner_loop
+from force_control._inner_loop import (
+    P_AO,
+    P_BO,
+    P_K_A,
+    P_K_P,
+    P_K_V,
+    P_KO,
+    build_inner_loop_parameters,
+    reset_inner_loop,
+)
 from force_control._supervisor import N_STATE as N_SUPERVISOR_STATE
 from force_control._supervisor import P_APPROACH_SPEED as P_SUP_APPROACH
 from force_control._supervisor import S_Y_R, build_supervisor_parameters, reset_supervisor
@@ -56,6 +65,14 @@ loop's least damped mode, at 35-60 rad/s, has a few degrees of phase to spare at
 FORCE_NOISE_FLOOR_N = 0.02
 """The observer's force noise is the sensor's stated noise, but at least this [N]: a sensor
 stated noise-free would otherwise be believed sample by sample."""
+FORCE_NOISE_CEILING_N = 0.3
+"""... and at most this [N] (times the square root of the samples a reading is held): designed
+for 0.4 / 0.5 / 1 N the inner loop is unstable from 7.4e5 / 5.8e5 / 4.3e5 N/m at 1 kHz (the
+filter trusts the position so much that the stiff contact's mode is left undamped; review of
+session 7); up to 0.3 N it is stable to 1e7 N/m."""
+INNER_LOOP_CHECK_FACTOR = 3.0
+"""The inner loop is checked stable on contacts up to this times the supervisor's largest
+stiffness (`ControllerConfig.check_inner_loop`)."""
 SETPOINT_JUMP_RATE_N_PER_S = 200.0
 """A setpoint that changes faster than this is a step and is shaped; slower, fed forward."""
 
@@ -140,21 +157,51 @@ class ControllerConfig:
         e = expm(block * dt)
         ad, bd = e[:4, :4], e[:4, 4]
         hold = self.sensor.compute_hold(self.rate_hz)
-        sigma_f = max(self.sensor.noise_rms_N, FORCE_NOISE_FLOOR_N)
+        # A reading held over `hold` samples is used `hold` times: its variance counts as many.
+        sigma_f = max(self.sensor.noise_rms_N, FORCE_NOISE_FLOOR_N) * math.sqrt(hold)
+        sigma_f = min(sigma_f, FORCE_NOISE_CEILING_N)
         q_p = loop.pressure_force_drift_N_per_sqrt_s
         q_e = loop.contact_force_drift_N_per_sqrt_s
         q = np.diag([0.0, 0.0, q_p**2 * dt, q_e**2 * dt])
-        # A reading held over `hold` samples is used `hold` times: its variance counts as many.
         sigma_y = max(self.sensor.position_noise_rms_m, loop.position_noise_rms_m)
-        r = np.diag([sigma_y**2, sigma_f**2 * hold])
+        r = np.diag([sigma_y**2, sigma_f**2])
         try:
             gain = design_kalman_gain(ad, q, r)
         except ValueError as exc:
             raise ScenarioError(
-                f"position_loop: no observer for this cylinder model at rate {self.rate_hz:g} Hz "
-                f"({exc})"
+                "controller.position_loop: no stable observer for position_noise_rms_m = "
+                f"{loop.position_noise_rms_m:g} m, pressure_force_drift_N_per_sqrt_s = {q_p:g}, "
+                f"contact_force_drift_N_per_sqrt_s = {q_e:g} N/sqrt(s) at rate_hz = "
+                f"{self.rate_hz:g} Hz ({exc}; the defaults are 3e-06 m, 30 and 3 N/sqrt(s))"
             ) from exc
         return ad, bd, gain
+
+    def check_inner_loop(self, inner: FloatArray) -> None:
+        """Refuse settings whose inner loop (law frozen) is unstable on some contact.
+
+        The linearised loop (`inner_loop_in_contact`) is checked on 0 and 40 stiffnesses up to
+        INNER_LOOP_CHECK_FACTOR times the supervisor's largest: the observer's model has no
+        contact stiffness, so its stability on a stiff contact is not given by the design.
+        (Necessary, not sufficient: the sensor's low-pass and sample-and-hold are not in it.)
+
+        Raises:
+            ScenarioError: Naming the stiffness where the loop is unstable and the settings.
+        """
+        top = INNER_LOOP_CHECK_FACTOR * self.supervisor.max_stiffness_N_per_m
+        for k_e in np.concatenate([[0.0], np.geomspace(100.0, max(top, 200.0), 40)]):
+            a, _ = inner_loop_in_contact(self, inner, float(k_e))
+            radius = float(np.max(np.abs(np.linalg.eigvals(a))))
+            if radius >= 1.0:
+                loop = self.position_loop
+                raise ScenarioError(
+                    f"controller.position_loop: the inner loop is unstable on a contact of "
+                    f"{k_e:.3g} N/m (in [0, {top:.3g}] N/m, {INNER_LOOP_CHECK_FACTOR:g} times "
+                    f"supervisor.max_stiffness_N_per_m; spectral radius {radius:.4f}) with "
+                    f"pole_rad_s = {loop.pole_rad_s:g} rad/s, position_noise_rms_m = "
+                    f"{loop.position_noise_rms_m:g} m, contact_force_drift_N_per_sqrt_s = "
+                    f"{loop.contact_force_drift_N_per_sqrt_s:g} N/sqrt(s) at rate_hz = "
+                    f"{self.rate_hz:g} Hz (a faster rate or a slower pole_rad_s)"
+                )
 
     def build_parameters(self) -> tuple[FloatArray, ...]:
         """The kernels' parameter vectors: (front end, impedance, adaptive, supervisor, inner)."""
@@ -218,7 +265,44 @@ class ControllerConfig:
         vectors = (front, impedance, estimator, supervisor, inner)
         if not all(np.all(np.isfinite(v)) for v in vectors):
             raise ScenarioError("controller parameters are not finite (check the model and rate)")
+        self.check_inner_loop(inner)
         return vectors
+
+
+def inner_loop_in_contact(
+    config: ControllerConfig, inner: FloatArray, k_e: float
+) -> tuple[FloatArray, FloatArray]:
+    """The inner loop (law frozen, y_r = 0) against a spring k_e [N/m], linearised, per sample.
+
+    State (plant y, y', F_p; the observer's prediction, 4); returns (A, B), B the input of the
+    force sensor's noise [N]. The sample as `_control_law` runs it: correct with (y, F),
+    command from the corrected estimate, predict with that command (no valve compensation,
+    no end stops, no sensor low-pass or hold).
+    """
+    model, dt = config.model, config.dt_s
+    m, f = model.mass_kg, model.damping_N_s_per_m
+    k_a, k_v, k_p = inner[P_K_A], inner[P_K_V], inner[P_K_P]
+    a4 = inner[P_AO : P_AO + 16].reshape(4, 4)
+    b4 = inner[P_BO : P_BO + 4]
+    gain = inner[P_KO : P_KO + 8].reshape(4, 2)
+    c = np.zeros((2, 4))
+    c[0, 0], c[1, 3] = 1.0, 1.0
+    ad, bd = model.discretize(dt, k_e)
+    z_x = np.zeros((2, 3))
+    z_x[0, 0], z_x[1, 0] = 1.0, k_e  # measured (y, F) from the plant's state, noise on F
+    correct = np.eye(4) - gain @ c
+    k_hat = np.array([0.0, -k_v + k_a * f / m, -k_a / m, k_a / m])  # u on the estimate
+    u_x = -k_p * np.array([1.0, 0.0, 0.0]) + k_hat @ gain @ z_x
+    u_prior, u_noise = k_hat @ correct, k_hat @ gain[:, 1]
+    a = np.zeros((7, 7))
+    b = np.zeros(7)
+    a[:3, :3] = ad + np.outer(bd[:, 0], u_x)
+    a[:3, 3:] = np.outer(bd[:, 0], u_prior)
+    b[:3] = bd[:, 0] * u_noise
+    a[3:, :3] = a4 @ gain @ z_x + np.outer(b4, u_x)
+    a[3:, 3:] = a4 @ correct + np.outer(b4, u_prior)
+    b[3:] = a4 @ gain[:, 1] + b4 * u_noise
+    return a, b
 
 
 def design_kalman_gain(ad: FloatArray, q: FloatArray, r: FloatArray) -> FloatArray:

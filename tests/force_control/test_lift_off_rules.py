@@ -162,3 +162,32 @@ def test_the_rules_keep_a_re_contact_on_the_stiffest_surface_within_the_margin(
 ) -> None:
     assert _re_contact_peak_N(monkeypatch, plant, length_s, {}) <= MARGIN_N - 0.5
     assert _re_contact_peak_N(monkeypatch, plant, length_s, switch) > rules_off_N
+
+
+@pytest.mark.parametrize("sample_rate_hz", [0.0, 200.0])
+def test_a_lift_off_from_the_top_stop_re_contacts_within_the_margin(
+    sample_rate_hz: float,
+) -> None:
+    """The surface pushes the pad onto the top stop (0.45 mm beyond it: 13.5 N on 3e4 N/m),
+    holds 1 s, leaves for 20 ms and comes back (nonlinear cylinder, F_d 10 N, 20 seeds). With
+    the observer's stop bound applied before the sample's command the pressure force's
+    estimate fell with the force and nothing was vented: 18.3 N (review of session 7)."""
+    table = {
+        "scenario": {"duration_s": 4.0},
+        "plant": {"model": "nonlinear"},
+        "sensor": {"noise_rms_N": 0.1, "sample_rate_hz": sample_rate_hz},
+        "environment": {
+            "stiffness_N_per_m": 3.0e4,
+            "position_times_s": [0.0, 2.0, 2.05, 3.0, 3.0, 3.02, 3.02],
+            "position_m": [Y0, Y0, -0.00045, -0.00045, 0.05, 0.05, -0.00045],
+            "position_interpolation": "linear",
+        },
+        "setpoint": {"force_N": 10.0},
+        "controller": {"force_limit_N": 50.0},
+    }
+    peaks = []
+    for seed in range(20):
+        table["sensor"]["seed"] = seed
+        trace = parse_scenario(table, "<top stop>").simulate()
+        peaks.append(float(np.max(trace.f_contact_N[trace.t_s >= 3.02])))
+    assert max(peaks) <= 10.0 + MARGIN_N, peaks

@@ -11,8 +11,14 @@ import numpy as np
 import pytest
 
 from force_control import _inner_loop as inner
-from force_control.force_controller import ControllerConfig, design_kalman_gain
+from force_control.exceptions import ScenarioError
+from force_control.force_controller import (
+    ControllerConfig,
+    design_kalman_gain,
+    inner_loop_in_contact,
+)
 from force_control.force_sensor import ForceSensorParams
+from force_control.position_loop import PositionLoopParams
 
 C = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
 
@@ -47,38 +53,58 @@ def test_gain_is_the_limit_of_the_kalman_recursion(rate_hz: float) -> None:
 
 
 def _inner_loop_in_contact(config: ControllerConfig, k_e: float) -> tuple[np.ndarray, np.ndarray]:
-    """Closed inner loop on the linear plant against a spring k_e: (A, B of the sensor noise)."""
+    return inner_loop_in_contact(config, config.build_parameters()[4], k_e)
+
+
+@pytest.mark.parametrize("k_e", [0.0, 3.0e4, 3.0e5])
+def test_the_linearisation_is_what_the_kernels_do(k_e: float) -> None:
+    """The kernels' correct / command / predict on the linear plant against a spring, from a
+    perturbed state, follow the linearised loop's A to rounding (y_r and the surface 10 mm
+    down, so that the end stops stay out of it)."""
+    config = ControllerConfig(sensor=ForceSensorParams(noise_rms_N=0.1))
     pl = config.build_parameters()[4]
-    model, dt = config.model, config.dt_s
-    m, f = model.mass_kg, model.damping_N_s_per_m
-    k_a, k_v, k_p = pl[inner.P_K_A], pl[inner.P_K_V], pl[inner.P_K_P]
-    a4 = pl[inner.P_AO : inner.P_AO + 16].reshape(4, 4)
-    b4 = pl[inner.P_BO : inner.P_BO + 4]
-    gain = pl[inner.P_KO : inner.P_KO + 8].reshape(4, 2)
-    ad, bd = model.discretize(dt, k_e)
-    z_x = np.zeros((2, 3))
-    z_x[0, 0], z_x[1, 0] = 1.0, k_e  # measured (y, F) from the plant's state, plus noise on F
-    correct = np.eye(4) - gain @ C
-    k_hat = np.array([0.0, -k_v + k_a * f / m, -k_a / m, k_a / m])  # u on the estimate
-    u_x = -k_p * np.array([1.0, 0.0, 0.0]) + k_hat @ gain @ z_x
-    u_prior, u_noise = k_hat @ correct, k_hat @ gain[:, 1]
-    a = np.zeros((7, 7))
-    b = np.zeros(7)
-    a[:3, :3] = ad + np.outer(bd[:, 0], u_x)
-    a[:3, 3:] = np.outer(bd[:, 0], u_prior)
-    b[:3] = bd[:, 0] * u_noise
-    a[3:, :3] = a4 @ gain @ z_x + np.outer(b4, u_x)
-    a[3:, 3:] = a4 @ correct + np.outer(b4, u_prior)
-    b[3:] = a4 @ gain[:, 1] + b4 * u_noise
-    return a, b
+    a, _ = inner_loop_in_contact(config, pl, k_e)
+    ad, bd = config.model.discretize(config.dt_s, k_e)
+    y0 = 0.01
+    x = np.array([y0 + 2e-5, 1e-3, 0.5])  # plant: y, y', F_p
+    s = np.zeros(inner.N_STATE)
+    s[inner.S_X1] = y0
+    z = np.concatenate([[2e-5, 1e-3, 0.5], np.zeros(4)])  # the same, as deviations
+    for _ in range(300):
+        f = k_e * (x[0] - y0)
+        inner.observer_correct(pl, s, x[0], f, False)
+        u = inner.inner_loop_command(pl, s, y0, x[0])
+        inner.observer_predict(pl, s, u, x[0], f)
+        x = ad @ x + bd @ np.array([u, k_e * y0])
+        z = a @ z
+        deviation = np.array([x[0] - y0, x[1], x[2], s[0] - y0, s[1], s[2], s[3]])
+        np.testing.assert_allclose(deviation, z, rtol=1e-6, atol=1e-9 * (1.0 + abs(z).max()))
 
 
 @pytest.mark.parametrize("rate_hz", [1000.0, 10000.0])
-@pytest.mark.parametrize("k_e", [0.0, 500.0, 3.0e4, 3.0e5, 1.0e6, 1.0e7])
-def test_the_inner_loop_is_stable_on_every_contact(rate_hz: float, k_e: float) -> None:
-    config = ControllerConfig(rate_hz=rate_hz, setpoint_bandwidth_rad_s=0.0)
-    a, _ = _inner_loop_in_contact(config, k_e)
-    assert np.max(np.abs(np.linalg.eigvals(a))) < 0.9999
+@pytest.mark.parametrize("noise_N", [0.0, 0.1, 0.3, 1.0, 5.0])
+def test_the_inner_loop_is_stable_on_every_contact(rate_hz: float, noise_N: float) -> None:
+    """On 0 and 200 stiffnesses up to 1e7 N/m. A sensor noisier than 0.3 N is designed for as
+    0.3 N: designed for 1 N the loop was unstable from 4.3e5 N/m (review of session 7)."""
+    config = ControllerConfig(
+        rate_hz=rate_hz,
+        setpoint_bandwidth_rad_s=0.0,
+        sensor=ForceSensorParams(noise_rms_N=noise_N),
+    )
+    pl = config.build_parameters()[4]
+    for k_e in np.concatenate([[0.0], np.geomspace(100.0, 1e7, 200)]):
+        a, _ = inner_loop_in_contact(config, pl, k_e)
+        assert np.max(np.abs(np.linalg.eigvals(a))) < 0.9999, k_e
+
+
+def test_settings_whose_inner_loop_is_unstable_are_refused() -> None:
+    """A 200 Hz controller with the 200 rad/s poles is unstable even in free motion."""
+    with pytest.raises(ScenarioError, match=r"controller\.position_loop: the inner loop is "):
+        ControllerConfig(rate_hz=200.0, setpoint_bandwidth_rad_s=0.0).build_parameters()
+    with pytest.raises(ScenarioError, match=r"contact_force_drift_N_per_sqrt_s = 0\.1"):
+        ControllerConfig(
+            position_loop=PositionLoopParams(contact_force_drift_N_per_sqrt_s=0.1)
+        ).build_parameters()
 
 
 @pytest.mark.parametrize(("k_e", "share"), [(3.0e4, 0.1), (1.0e5, 0.27), (3.0e5, 0.55)])
