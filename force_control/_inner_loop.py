@@ -182,10 +182,8 @@ def observer_correct(p: np.ndarray, s: np.ndarray, y: float, f: float, free: boo
     the force's fall is not also read as a fall of the pressure force, whose estimate vents the
     chamber (nonlinear, 0.02 s lift-off at 3e5 N/m: re-contact 8.25 N over F_d, 3.93 with it).
     """
-    if free:
-        s[S_X4] = f
     r_y = y - s[S_X1]
-    r_f = f - s[S_X4]
+    r_f = 0.0 if free else f - s[S_X4]
     k = P_KO
     for i in range(4):
         s[S_X1 + i] += p[k + 2 * i] * r_y + p[k + 2 * i + 1] * r_f

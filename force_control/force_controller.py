@@ -70,6 +70,8 @@ FORCE_NOISE_CEILING_N = 0.3
 for 0.4 / 0.5 / 1 N the inner loop is unstable from 7.4e5 / 5.8e5 / 4.3e5 N/m at 1 kHz (the
 filter trusts the position so much that the stiff contact's mode is left undamped; review of
 session 7); up to 0.3 N it is stable to 1e7 N/m."""
+OBSERVER_OUTPUT = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
+"""C of the observer's measurements (y, F) on its state (y, y', F_p, F_e)."""
 INNER_LOOP_CHECK_FACTOR = 3.0
 """The inner loop is checked stable on contacts up to this times the supervisor's largest
 stiffness (`ControllerConfig.check_inner_loop`)."""
@@ -132,9 +134,9 @@ class ControllerConfig:
 
         Model: M y'' = F_p - f y' - F_e, F_p' = g U - c y' - leak F_p, F_e and the model's
         error on F_p random walks (the position loop's drift parameters); measured y (the
-        sensor's stated position noise, at least the position loop's) and F (the sensor's noise,
-        at least FORCE_NOISE_FLOOR_N). The contact's
-        stiffness is not in the model: F_e is whatever the measurements say it is.
+        sensor's stated position noise, at least the position loop's) and F (the sensor's
+        noise within FORCE_NOISE_FLOOR_N and FORCE_NOISE_CEILING_N). The contact's stiffness
+        is not in the model: F_e is whatever the measurements say it is.
         """
         model, dt, loop = self.model, self.dt_s, self.position_loop
         m, f, c, g = (
@@ -285,8 +287,7 @@ def inner_loop_in_contact(
     a4 = inner[P_AO : P_AO + 16].reshape(4, 4)
     b4 = inner[P_BO : P_BO + 4]
     gain = inner[P_KO : P_KO + 8].reshape(4, 2)
-    c = np.zeros((2, 4))
-    c[0, 0], c[1, 3] = 1.0, 1.0
+    c = OBSERVER_OUTPUT
     ad, bd = model.discretize(dt, k_e)
     z_x = np.zeros((2, 3))
     z_x[0, 0], z_x[1, 0] = 1.0, k_e  # measured (y, F) from the plant's state, noise on F
@@ -314,9 +315,7 @@ def design_kalman_gain(ad: FloatArray, q: FloatArray, r: FloatArray) -> FloatArr
     Raises:
         ValueError: No stabilising solution (the model is not observable from y and F).
     """
-    c = np.zeros((2, 4))
-    c[0, 0] = 1.0
-    c[1, 3] = 1.0
+    c = OBSERVER_OUTPUT
     try:
         p = solve_discrete_are(ad.T, c.T, q, r)
     except (np.linalg.LinAlgError, ValueError) as exc:

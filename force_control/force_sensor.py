@@ -26,8 +26,8 @@ class ForceSensorParams:
             integer fraction of the controller's rate (0: every controller sample) [Hz].
         seed: Seed of the noise generator (a run is reproducible).
         position_noise_rms_m: White noise on the piston position the controller reads, every
-            sample (0: exact); the observer is designed for `position_loop.position_noise_rms_m`
-            whatever this is [m].
+            sample (0: exact); the observer is designed for the larger of this and
+            `position_loop.position_noise_rms_m` [m].
     """
 
     noise_rms_N: float = param(0.0, "N", ge=0.0, le=100.0)

@@ -29,7 +29,7 @@ class PositionLoopParams:
         position_noise_rms_m: The position measurement's noise the observer is designed for,
             at least (the sensor's stated position noise when that is larger). 3 um: designed
             for 0.1 um, issue 10's situations missed 21 targets with 0.1 um of position noise
-            and 216 with 0.3 um; designed for 3 um, 28 with 0.3 um, 77 with 1 um (the force as
+            and 216 with 0.3 um; designed for 3 um, 27 with 0.3 um, 76 with 1 um (the force as
             the observer's input: 42 and 102) [m].
         pressure_force_drift_N_per_sqrt_s: The observer's process noise on the pressure force
             (what the cylinder model leaves out: valve, friction) [N/sqrt(s)].

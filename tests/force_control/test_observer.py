@@ -13,6 +13,7 @@ import pytest
 from force_control import _inner_loop as inner
 from force_control.exceptions import ScenarioError
 from force_control.force_controller import (
+    OBSERVER_OUTPUT,
     ControllerConfig,
     design_kalman_gain,
     inner_loop_in_contact,
@@ -20,7 +21,7 @@ from force_control.force_controller import (
 from force_control.force_sensor import ForceSensorParams
 from force_control.position_loop import PositionLoopParams
 
-C = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
+C = OBSERVER_OUTPUT
 
 
 def _kalman_by_recursion(ad: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
