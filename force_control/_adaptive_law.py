@@ -5,7 +5,8 @@ filter's own layout is `_impedance_law`'s. One step:
 1. the estimate of (k_e, k_e (y_e - y_0)) takes the exact rank-one flow of Eq. 26–28 over the
    sample (see `adaptive_impedance.py`), k_e_hat projected onto [k_min, k_max]; frozen out of
    contact; at contact onset the regressor's origin y_0 and y_e_hat move to the contact;
-2. target y_d = y_e_hat + F_d / k_e_hat (Eq. 25);
+2. target y_d = y_e_hat + F_d / k_e_hat (Eq. 25), i.e. y + (F_d - F_hat(y)) / k_e_hat; with
+   k_e_hat softer than k_s / TARGET_STIFFNESS_RATIO the same error over that stiffness;
 3. the reference y_r = base + y_f: the base is a type-2 loop on the force error scaled by the
    secant stiffness k_s the supervisor measures (F and y only, never k_e_hat),
        base' = v_s + (w_i (F_d - F) + F_d') / k_s,   v_s' = w_v w_i (F_d - F) / k_s,
@@ -78,6 +79,12 @@ CARRIED_MAX_M_S = 0.01
 """At the force cap a piston carried back slower than this [m/s] moves with the surface (its
 velocity is v_s); faster, it was thrown back by a stiffening and v_s holds (twice the 5 mm/s of
 issue 10's moving surfaces)."""
+TARGET_STIFFNESS_RATIO = 3.0
+"""Eq. 25's target is taken with a stiffness at least the secant k_s over this: with k_e_hat far
+softer than the surface (at its 200 N/m floor on 3e5 N/m, where it stays) y_d - y is the force
+error over k_e_hat, 1500 times the surface's compliance, so the pull, clipped at trust / k_s,
+was a relay on the force error's sign: the F_d = 2 N holds' force rms 0.06 -> 0.09 N at 3e5 N/m.
+(Session 7 switched the pull off there instead: it lost the stiffenings it helps.)"""
 SETPOINT_STILL_N_PER_S = 1.0
 """A setpoint changing slower than this [N/s] stands, for v_s (a shaped setpoint's tail; the
 loop's lag behind 1 N/s is ~0.1 N, within the noise)."""
@@ -165,6 +172,11 @@ def adaptive_step(
         estimator_step(p, s, f, y, onset)
     k_hat = s[S_K_HAT]
     y_d = surface_estimate(s) + f_d / k_hat  # Eq. 25
+    if contact and k_hat * TARGET_STIFFNESS_RATIO < k_measured:
+        # Eq. 25 is y + (F_d - F_hat(y)) / k_hat, F_hat(y) = k_hat (y - y_e_hat) the
+        # estimator's force here: the same error, over a stiffness no softer than k_s / ratio.
+        f_hat = k_hat * (y - s[S_Y_0]) - s[S_KY_HAT]
+        y_d = y + (f_d - f_hat) * TARGET_STIFFNESS_RATIO / k_measured
     s[S_Y_D] = y_d
     if onset:
         # The reference continues from where it was; the filter restarts at rest.
