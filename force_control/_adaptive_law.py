@@ -16,8 +16,8 @@ filter's own layout is `_impedance_law`'s. One step:
    the surface carries the piston); v_s integrates only errors within VELOCITY_BAND_N and,
    while the setpoint moves faster than SETPOINT_STILL_N_PER_S, only errors against its motion
    (its change is fed forward; an error behind a moving setpoint is the loop's lag, not a
-   moving surface). Out of contact the law asks to go on (the supervisor sets how fast and
-   how far).
+   moving surface), that brake at most BRAKE_N_PER_S / k_s. Out of contact the law asks to go
+   on (the supervisor sets how fast and how far).
 Nothing downstream (inner loop, supervisor) reads k_e_hat: a wrong estimate moves the
 reference by at most trust / k_s; it cannot change a gain or a safety bound.
 """
@@ -81,6 +81,13 @@ issue 10's moving surfaces)."""
 SETPOINT_STILL_N_PER_S = 1.0
 """A setpoint changing slower than this [N/s] stands, for v_s (a shaped setpoint's tail; the
 loop's lag behind 1 N/s is ~0.1 N, within the noise)."""
+BRAKE_N_PER_S = 10.0
+"""A brake on a moving setpoint (v_s integrating an error ahead of it) is at most this [N/s]
+over k_s. The brake is for a force that overshoots a lagging sensor's reading: 3e5 N/m behind a
+20 Hz low-pass winds 6-9 N/s. At a re-contact after a 10x stiffening threw the piston off, the
+impact on the shaped setpoint (restarted from the force met) wound 28-30 N/s, which then held
+the force 1-1.5 N under the setpoint for 0.3 s (nonlinear x10 at 3000 N/m, F_d 10: settled in
+0.506 s, 0.402 s with the bound)."""
 
 
 def build_adaptive_parameters(
@@ -215,6 +222,15 @@ def adaptive_step(
             # error ahead of it (the force overshooting a lagging sensor's reading) is
             # integrated: it brakes (3e5 N/m behind a 20 Hz low-pass: 2.1 %, 8.3 % without).
             v_s = s[S_V_S] + dt * p[P_VELOCITY_W] * w * e / k_measured
+            df_d = f_d - s[S_F_PREVIOUS]
+            if abs(df_d) > SETPOINT_STILL_N_PER_S * dt:
+                # A brake (an error ahead of the moving setpoint) winds v_s, against the
+                # setpoint's motion, to at most BRAKE_N_PER_S / k_s.
+                brake = BRAKE_N_PER_S / k_measured
+                if df_d > 0.0:
+                    v_s = max(v_s, min(s[S_V_S], -brake))
+                else:
+                    v_s = min(v_s, max(s[S_V_S], brake))
             s[S_V_S] = min(max(v_s, -p[P_V_MAX]), p[P_V_MAX])
         base = s[S_Y_I] + dt * s[S_V_S] + (w * dt * e + f_d - s[S_F_PREVIOUS]) / k_measured
         # The estimates pull the base towards Eq. 25's target, by at most trust / k_s.

@@ -87,3 +87,18 @@ def test_at_the_force_cap_a_piston_carried_back_gives_the_surface_velocity() -> 
     # A piston going deeper at the cap says nothing about an approaching surface: v_s = 0.
     deeper = _adaptive_step(15.0, y, y + 0.2e-3, -1.0e-3, capped=True, y_previous=y - 5.0e-6)
     assert deeper[ada.S_V_S] == 0.0
+
+
+def test_a_brake_on_a_moving_setpoint_winds_at_most_its_bound() -> None:
+    # An error ahead of a rising setpoint brakes (v_s < 0), to at most BRAKE_N_PER_S / k_s: a
+    # re-contact after a 10x stiffening threw the piston off wound 28-30 N/s on the shaped
+    # setpoint, which then held the force 1-1.5 N under it for 0.3 s.
+    y, k_s = 0.00205, 3.0e4
+    rising = 10.0 - 0.01  # 10 N/s at 1 kHz
+    bound = ada.BRAKE_N_PER_S / k_s
+    near = _adaptive_step(15.0, y, y, -0.99 * bound, f_d_before=rising)
+    np.testing.assert_allclose(near[ada.S_V_S], -bound, rtol=1e-12)  # stops at the bound
+    beyond = _adaptive_step(15.0, y, y, -1.5 * bound, f_d_before=rising)
+    assert beyond[ada.S_V_S] == -1.5 * bound  # a v_s from elsewhere: held, not wound further
+    # The setpoint stands: the same error is a surface that moves, v_s integrates past it.
+    assert _adaptive_step(15.0, y, y, -0.99 * bound)[ada.S_V_S] < -1.01 * bound
