@@ -13,10 +13,11 @@ filter's own layout is `_impedance_law`'s. One step:
    impedance filter (Eq. 16) on (F_d - F) k_ref / k_s. Anti-windup: more than WINDUP_N above
    the setpoint, a base deeper than the piston is put back to it and v_s holds (takes the
    retreating piston's velocity, if under CARRIED_MAX_M_S, while the supervisor caps the valve:
-   the surface carries the piston); v_s integrates only errors within VELOCITY_BAND_N and,
-   while the setpoint moves faster than SETPOINT_STILL_N_PER_S, only errors against its motion
-   (its change is fed forward; an error behind a moving setpoint is the loop's lag, not a
-   moving surface), that brake at most BRAKE_N_PER_S / k_s. Out of contact the law asks to go
+   the surface carries the piston); v_s integrates only errors within VELOCITY_BAND_N, only
+   once the secant is measured in the present contact and, while the setpoint moves faster
+   than SETPOINT_STILL_N_PER_S, only errors against its motion (its change is fed forward; an
+   error behind a moving setpoint is the loop's lag, not a moving surface), that brake at most
+   BRAKE_N_PER_S / k_s. Out of contact the law asks to go
    on (the supervisor sets how fast and how far).
 Nothing downstream (inner loop, supervisor) reads k_e_hat: a wrong estimate moves the
 reference by at most trust / k_s; it cannot change a gain or a safety bound.
@@ -159,6 +160,7 @@ def adaptive_step(
     y_r_previous: float,
     k_measured: float,
     capped: bool,
+    measured: bool,
 ) -> float:
     """One sample of the adaptive law: returns y_r [m] (pi, si: the impedance filter's).
 
@@ -167,6 +169,7 @@ def adaptive_step(
     The error is taken against `f_lagged`, the setpoint lagged as the sensor lags the force
     (f_d without a lag); the setpoint's change is fed forward from f_d. `capped`: the
     supervisor cut the last valve command at its force cap (a measurement-side flag too).
+    `measured`: the secant is measured in the present contact (not the supervisor's default).
     """
     if contact:
         estimator_step(p, s, f, y, onset)
@@ -210,9 +213,13 @@ def adaptive_step(
                 # (x10 over 50 ms: up to 26 mm/s): v_s holds. Taken as v_s, it reached its
                 # -20 mm/s bound and stayed there once the cap let go (nonlinear x10 at
                 # 3000 N/m over 50 ms, F_d 4: settled in 0.536 s, 0.481 s with the hold).
-        elif abs(e) < VELOCITY_BAND_N and (
-            abs(f_d - s[S_F_PREVIOUS]) <= SETPOINT_STILL_N_PER_S * p[P_DT]
-            or (f_d - s[S_F_PREVIOUS]) * e < 0.0
+        elif (
+            measured
+            and abs(e) < VELOCITY_BAND_N
+            and (
+                abs(f_d - s[S_F_PREVIOUS]) <= SETPOINT_STILL_N_PER_S * p[P_DT]
+                or (f_d - s[S_F_PREVIOUS]) * e < 0.0
+            )
         ):
             # v_s follows a surface that moves; a larger error is a transient (a loading, a
             # change of stiffness) that the proportional path takes. While the setpoint moves
@@ -221,6 +228,11 @@ def adaptive_step(
             # contact (2000 N/m at 10 N: 5.9 % overshoot noise-free, 0.006 % without). An
             # error ahead of it (the force overshooting a lagging sensor's reading) is
             # integrated: it brakes (3e5 N/m behind a 20 Hz low-pass: 2.1 %, 8.3 % without).
+            # Only once the secant is measured in this contact (its first 0.5 N): before, k_s
+            # is the supervisor's default, up to 100x soft (a re-contact on 3e5 N/m after a
+            # 10x stiffening wound v_s to -0.05 mm/s in 3 samples and the force stood 0.7-0.9 N
+            # under F_d for 0.25 s; nonlinear x10 at 3e4 N/m, F_d 10: settled in 0.532 s,
+            # 0.374 s with the rule).
             v_s = s[S_V_S] + dt * p[P_VELOCITY_W] * w * e / k_measured
             df_d = f_d - s[S_F_PREVIOUS]
             if abs(df_d) > SETPOINT_STILL_N_PER_S * dt:

@@ -113,8 +113,9 @@ def controller_step(
         # 3e5 N/m); at a re-contact from the reference held during the loss.
         start = y if onset and first else ss[sup.S_Y_R]
         capped = ss[sup.S_CAPPED] > 0.5  # the last valve command was cut at the force cap
+        measured = ss[sup.S_SECANT_SET] > 0.5
         y_r = ada.adaptive_step(
-            pa, sa, pi, si, f_d, sf[S_F_LAGGED], f, y, contact, onset, start, k_s, capped
+            pa, sa, pi, si, f_d, sf[S_F_LAGGED], f, y, contact, onset, start, k_s, capped, measured
         )
         target = sa[ada.S_Y_I]
     else:

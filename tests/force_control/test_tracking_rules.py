@@ -22,16 +22,18 @@ def _adaptive_step(
     capped: bool = False,
     y_previous: float | None = None,
     f_d_before: float = 10.0,
+    measured: bool = True,
 ) -> np.ndarray:
-    """One contact sample at F_d = 10 N (f_d_before the sample before), k_s = 3e4 N/m; the
-    piston was at y_previous [m]."""
+    """One contact sample at F_d = 10 N (f_d_before the sample before), k_s = 3e4 N/m
+    (`measured`: in this contact, else the supervisor's default); the piston was at y_previous
+    [m]."""
     controller = ForceController(ControllerConfig())
     pa, pi = controller.parameters[2], controller.parameters[1]
     sa, si = np.zeros(ada.N_STATE), np.zeros(controller.state[1].size)
     ada.reset_adaptive(sa, 3.0e4, 0.002)
     sa[ada.S_Y_I], sa[ada.S_V_S], sa[ada.S_F_PREVIOUS] = base, v_s, f_d_before
     sa[ada.S_Y_PREVIOUS] = y if y_previous is None else y_previous
-    ada.adaptive_step(pa, sa, pi, si, 10.0, 10.0, f, y, True, False, base, 3.0e4, capped)
+    ada.adaptive_step(pa, sa, pi, si, 10.0, 10.0, f, y, True, False, base, 3.0e4, capped, measured)
     return sa
 
 
@@ -102,3 +104,12 @@ def test_a_brake_on_a_moving_setpoint_winds_at_most_its_bound() -> None:
     assert beyond[ada.S_V_S] == -1.5 * bound  # a v_s from elsewhere: held, not wound further
     # The setpoint stands: the same error is a surface that moves, v_s integrates past it.
     assert _adaptive_step(15.0, y, y, -0.99 * bound)[ada.S_V_S] < -1.01 * bound
+
+
+def test_the_surface_velocity_waits_for_the_secant_of_the_present_contact() -> None:
+    # Before the secant is measured in this contact, k_s is the supervisor's default (3000 N/m,
+    # up to 100x soft): the error over it winds v_s that much too far (a re-contact on 3e5 N/m
+    # after a 10x stiffening: -0.05 mm/s in 3 samples, the force 0.7-0.9 N short for 0.25 s).
+    y = 0.00205
+    assert _adaptive_step(8.0, y, y, -1.0e-4, measured=False)[ada.S_V_S] == -1.0e-4  # holds
+    assert _adaptive_step(8.0, y, y, -1.0e-4, measured=True)[ada.S_V_S] > -1.0e-4  # integrates
