@@ -14,11 +14,12 @@ filter's own layout is `_impedance_law`'s. One step:
    impedance filter (Eq. 16) on (F_d - F) k_ref / k_s. Anti-windup: more than WINDUP_N above
    the setpoint, a base deeper than the piston is put back to it and v_s holds (takes the
    retreating piston's velocity, if under CARRIED_MAX_M_S, while the supervisor caps the valve:
-   the surface carries the piston); v_s integrates only errors within VELOCITY_BAND_N and,
-   while the setpoint moves faster than SETPOINT_STILL_N_PER_S, only errors against its motion
-   (its change is fed forward; an error behind a moving setpoint is the loop's lag, not a
-   moving surface). Out of contact the law asks to go on (the supervisor sets how fast and
-   how far).
+   the surface carries the piston); v_s integrates only errors within VELOCITY_BAND_N, only
+   once the secant is measured in the present contact and, while the setpoint moves faster
+   than SETPOINT_STILL_N_PER_S, only errors against its motion (its change is fed forward; an
+   error behind a moving setpoint is the loop's lag, not a moving surface), that brake at most
+   BRAKE_N_PER_S / k_s. Out of contact the law asks to go
+   on (the supervisor sets how fast and how far).
 Nothing downstream (inner loop, supervisor) reads k_e_hat: a wrong estimate moves the
 reference by at most trust / k_s; it cannot change a gain or a safety bound.
 """
@@ -88,6 +89,13 @@ was a relay on the force error's sign: the F_d = 2 N holds' force rms 0.06 -> 0.
 SETPOINT_STILL_N_PER_S = 1.0
 """A setpoint changing slower than this [N/s] stands, for v_s (a shaped setpoint's tail; the
 loop's lag behind 1 N/s is ~0.1 N, within the noise)."""
+BRAKE_N_PER_S = 10.0
+"""A brake on a moving setpoint (v_s integrating an error ahead of it) is at most this [N/s]
+over k_s. The brake is for a force that overshoots a lagging sensor's reading: 3e5 N/m behind a
+20 Hz low-pass winds 6-9 N/s. At a re-contact after a 10x stiffening threw the piston off, the
+impact on the shaped setpoint (restarted from the force met) wound 28-30 N/s, which then held
+the force 1-1.5 N under the setpoint for 0.3 s (nonlinear x10 at 3000 N/m, F_d 10: settled in
+0.506 s, 0.402 s with the bound)."""
 
 
 def build_adaptive_parameters(
@@ -159,6 +167,7 @@ def adaptive_step(
     y_r_previous: float,
     k_measured: float,
     capped: bool,
+    measured: bool,
 ) -> float:
     """One sample of the adaptive law: returns y_r [m] (pi, si: the impedance filter's).
 
@@ -167,6 +176,7 @@ def adaptive_step(
     The error is taken against `f_lagged`, the setpoint lagged as the sensor lags the force
     (f_d without a lag); the setpoint's change is fed forward from f_d. `capped`: the
     supervisor cut the last valve command at its force cap (a measurement-side flag too).
+    `measured`: the secant is measured in the present contact (not the supervisor's default).
     """
     if contact:
         estimator_step(p, s, f, y, onset)
@@ -215,9 +225,13 @@ def adaptive_step(
                 # (x10 over 50 ms: up to 26 mm/s): v_s holds. Taken as v_s, it reached its
                 # -20 mm/s bound and stayed there once the cap let go (nonlinear x10 at
                 # 3000 N/m over 50 ms, F_d 4: settled in 0.536 s, 0.481 s with the hold).
-        elif abs(e) < VELOCITY_BAND_N and (
-            abs(f_d - s[S_F_PREVIOUS]) <= SETPOINT_STILL_N_PER_S * p[P_DT]
-            or (f_d - s[S_F_PREVIOUS]) * e < 0.0
+        elif (
+            measured
+            and abs(e) < VELOCITY_BAND_N
+            and (
+                abs(f_d - s[S_F_PREVIOUS]) <= SETPOINT_STILL_N_PER_S * p[P_DT]
+                or (f_d - s[S_F_PREVIOUS]) * e < 0.0
+            )
         ):
             # v_s follows a surface that moves; a larger error is a transient (a loading, a
             # change of stiffness) that the proportional path takes. While the setpoint moves
@@ -226,7 +240,21 @@ def adaptive_step(
             # contact (2000 N/m at 10 N: 5.9 % overshoot noise-free, 0.006 % without). An
             # error ahead of it (the force overshooting a lagging sensor's reading) is
             # integrated: it brakes (3e5 N/m behind a 20 Hz low-pass: 2.1 %, 8.3 % without).
+            # Only once the secant is measured in this contact (its first 0.5 N): before, k_s
+            # is the supervisor's default, up to 100x soft (a re-contact on 3e5 N/m after a
+            # 10x stiffening wound v_s to -0.05 mm/s in 3 samples and the force stood 0.7-0.9 N
+            # under F_d for 0.25 s; nonlinear x10 at 3e4 N/m, F_d 10: settled in 0.532 s,
+            # 0.374 s with the rule).
             v_s = s[S_V_S] + dt * p[P_VELOCITY_W] * w * e / k_measured
+            df_d = f_d - s[S_F_PREVIOUS]
+            if abs(df_d) > SETPOINT_STILL_N_PER_S * dt:
+                # A brake (an error ahead of the moving setpoint) winds v_s, against the
+                # setpoint's motion, to at most BRAKE_N_PER_S / k_s.
+                brake = BRAKE_N_PER_S / k_measured
+                if df_d > 0.0:
+                    v_s = max(v_s, min(s[S_V_S], -brake))
+                else:
+                    v_s = min(v_s, max(s[S_V_S], brake))
             s[S_V_S] = min(max(v_s, -p[P_V_MAX]), p[P_V_MAX])
         base = s[S_Y_I] + dt * s[S_V_S] + (w * dt * e + f_d - s[S_F_PREVIOUS]) / k_measured
         # The estimates pull the base towards Eq. 25's target, by at most trust / k_s.

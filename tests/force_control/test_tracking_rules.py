@@ -22,16 +22,18 @@ def _adaptive_step(
     capped: bool = False,
     y_previous: float | None = None,
     f_d_before: float = 10.0,
+    measured: bool = True,
 ) -> np.ndarray:
-    """One contact sample at F_d = 10 N (f_d_before the sample before), k_s = 3e4 N/m; the
-    piston was at y_previous [m]."""
+    """One contact sample at F_d = 10 N (f_d_before the sample before), k_s = 3e4 N/m
+    (`measured`: in this contact, else the supervisor's default); the piston was at y_previous
+    [m]."""
     controller = ForceController(ControllerConfig())
     pa, pi = controller.parameters[2], controller.parameters[1]
     sa, si = np.zeros(ada.N_STATE), np.zeros(controller.state[1].size)
     ada.reset_adaptive(sa, 3.0e4, 0.002)
     sa[ada.S_Y_I], sa[ada.S_V_S], sa[ada.S_F_PREVIOUS] = base, v_s, f_d_before
     sa[ada.S_Y_PREVIOUS] = y if y_previous is None else y_previous
-    ada.adaptive_step(pa, sa, pi, si, 10.0, 10.0, f, y, True, False, base, 3.0e4, capped)
+    ada.adaptive_step(pa, sa, pi, si, 10.0, 10.0, f, y, True, False, base, 3.0e4, capped, measured)
     return sa
 
 
@@ -87,3 +89,27 @@ def test_at_the_force_cap_a_piston_carried_back_gives_the_surface_velocity() -> 
     # A piston going deeper at the cap says nothing about an approaching surface: v_s = 0.
     deeper = _adaptive_step(15.0, y, y + 0.2e-3, -1.0e-3, capped=True, y_previous=y - 5.0e-6)
     assert deeper[ada.S_V_S] == 0.0
+
+
+def test_a_brake_on_a_moving_setpoint_winds_at_most_its_bound() -> None:
+    # An error ahead of a rising setpoint brakes (v_s < 0), to at most BRAKE_N_PER_S / k_s: a
+    # re-contact after a 10x stiffening threw the piston off wound 28-30 N/s on the shaped
+    # setpoint, which then held the force 1-1.5 N under it for 0.3 s.
+    y, k_s = 0.00205, 3.0e4
+    rising = 10.0 - 0.01  # 10 N/s at 1 kHz
+    bound = ada.BRAKE_N_PER_S / k_s
+    near = _adaptive_step(15.0, y, y, -0.99 * bound, f_d_before=rising)
+    np.testing.assert_allclose(near[ada.S_V_S], -bound, rtol=1e-12)  # stops at the bound
+    beyond = _adaptive_step(15.0, y, y, -1.5 * bound, f_d_before=rising)
+    assert beyond[ada.S_V_S] == -1.5 * bound  # a v_s from elsewhere: held, not wound further
+    # The setpoint stands: the same error is a surface that moves, v_s integrates past it.
+    assert _adaptive_step(15.0, y, y, -0.99 * bound)[ada.S_V_S] < -1.01 * bound
+
+
+def test_the_surface_velocity_waits_for_the_secant_of_the_present_contact() -> None:
+    # Before the secant is measured in this contact, k_s is the supervisor's default (3000 N/m,
+    # up to 100x soft): the error over it winds v_s that much too far (a re-contact on 3e5 N/m
+    # after a 10x stiffening: -0.05 mm/s in 3 samples, the force 0.7-0.9 N short for 0.25 s).
+    y = 0.00205
+    assert _adaptive_step(8.0, y, y, -1.0e-4, measured=False)[ada.S_V_S] == -1.0e-4  # holds
+    assert _adaptive_step(8.0, y, y, -1.0e-4, measured=True)[ada.S_V_S] > -1.0e-4  # integrates
