@@ -70,12 +70,6 @@ FORCE_NOISE_CEILING_N = 0.3
 for 0.4 / 0.5 / 1 N the inner loop is unstable from 7.4e5 / 5.8e5 / 4.3e5 N/m at 1 kHz (the
 filter trusts the position so much that the stiff contact's mode is left undamped; review of
 session 7); up to 0.3 N it is stable to 1e7 N/m."""
-CONTACT_DRIFT_PER_NOISE = 30.0
-"""The contact force's drift the observer is designed for is at least this times its force noise
-[1/sqrt(s)] (3 N/sqrt(s) at 0.1 N: the default): the filter's bandwidth on F_e is set by their
-ratio, and with the pressure force's drift at 200 N/sqrt(s) a ratio of 15 (3 N/sqrt(s) at a
-200 Hz sensor's 0.2 N) left the inner loop unstable from 2e6 N/m at 1 kHz; at 25-30 it is stable
-to 1e7 N/m for any sensor noise at 1 and 10 kHz (`test_observer.py`)."""
 OBSERVER_OUTPUT = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
 """C of the observer's measurements (y, F) on its state (y, y', F_p, F_e)."""
 INNER_LOOP_CHECK_FACTOR = 3.0
@@ -135,27 +129,13 @@ class ControllerConfig:
         """Controller period [s]."""
         return 1.0 / self.rate_hz
 
-    def observer_force_noise(self) -> tuple[float, float]:
-        """The force noise [N] and contact force drift [N/sqrt(s)] the observer is designed for.
-
-        The noise is the sensor's within FORCE_NOISE_FLOOR_N and FORCE_NOISE_CEILING_N (a
-        reading held over n samples is used n times: its variance counts n times); the drift
-        the position loop's, but at least CONTACT_DRIFT_PER_NOISE times that noise.
-        """
-        hold = self.sensor.compute_hold(self.rate_hz)
-        sigma_f = max(self.sensor.noise_rms_N, FORCE_NOISE_FLOOR_N) * math.sqrt(hold)
-        sigma_f = min(sigma_f, FORCE_NOISE_CEILING_N)
-        drift = self.position_loop.contact_force_drift_N_per_sqrt_s
-        return sigma_f, max(drift, CONTACT_DRIFT_PER_NOISE * sigma_f)
-
     def build_observer(self) -> tuple[FloatArray, FloatArray, FloatArray]:
         """The observer of (y, y', F_p, F_e): exact-ZOH A (4x4), B (4) and Kalman gain (4x2).
 
         Model: M y'' = F_p - f y' - F_e, F_p' = g U - c y' - leak F_p, F_e and the model's
         error on F_p random walks (the position loop's drift parameters); measured y (the
         sensor's stated position noise, at least the position loop's) and F (the sensor's
-        noise within FORCE_NOISE_FLOOR_N and FORCE_NOISE_CEILING_N; the contact force's drift at
-        least CONTACT_DRIFT_PER_NOISE times that noise). The contact's stiffness
+        noise within FORCE_NOISE_FLOOR_N and FORCE_NOISE_CEILING_N). The contact's stiffness
         is not in the model: F_e is whatever the measurements say it is.
         """
         model, dt, loop = self.model, self.dt_s, self.position_loop
@@ -178,8 +158,12 @@ class ControllerConfig:
         block[2, 4] = g
         e = expm(block * dt)
         ad, bd = e[:4, :4], e[:4, 4]
-        sigma_f, q_e = self.observer_force_noise()
+        hold = self.sensor.compute_hold(self.rate_hz)
+        # A reading held over `hold` samples is used `hold` times: its variance counts as many.
+        sigma_f = max(self.sensor.noise_rms_N, FORCE_NOISE_FLOOR_N) * math.sqrt(hold)
+        sigma_f = min(sigma_f, FORCE_NOISE_CEILING_N)
         q_p = loop.pressure_force_drift_N_per_sqrt_s
+        q_e = loop.contact_force_drift_N_per_sqrt_s
         q = np.diag([0.0, 0.0, q_p**2 * dt, q_e**2 * dt])
         sigma_y = max(self.sensor.position_noise_rms_m, loop.position_noise_rms_m)
         r = np.diag([sigma_y**2, sigma_f**2])
@@ -189,10 +173,8 @@ class ControllerConfig:
             raise ScenarioError(
                 "controller.position_loop: no stable observer for position_noise_rms_m = "
                 f"{loop.position_noise_rms_m:g} m, pressure_force_drift_N_per_sqrt_s = {q_p:g}, "
-                "contact_force_drift_N_per_sqrt_s = "
-                f"{loop.contact_force_drift_N_per_sqrt_s:g} N/sqrt(s) (designed for {q_e:g}) at "
-                "rate_hz = "
-                f"{self.rate_hz:g} Hz ({exc}; the defaults are 3e-06 m, 200 and 3 N/sqrt(s))"
+                f"contact_force_drift_N_per_sqrt_s = {q_e:g} N/sqrt(s) at rate_hz = "
+                f"{self.rate_hz:g} Hz ({exc}; the defaults are 3e-06 m, 30 and 3 N/sqrt(s))"
             ) from exc
         return ad, bd, gain
 
@@ -218,11 +200,9 @@ class ControllerConfig:
                     f"{k_e:.3g} N/m (in [0, {top:.3g}] N/m, {INNER_LOOP_CHECK_FACTOR:g} times "
                     f"supervisor.max_stiffness_N_per_m; spectral radius {radius:.4f}) with "
                     f"pole_rad_s = {loop.pole_rad_s:g} rad/s, position_noise_rms_m = "
-                    f"{loop.position_noise_rms_m:g} m, pressure_force_drift_N_per_sqrt_s = "
-                    f"{loop.pressure_force_drift_N_per_sqrt_s:g}, contact_force_drift_N_per_"
-                    f"sqrt_s = {loop.contact_force_drift_N_per_sqrt_s:g} N/sqrt(s) (designed "
-                    f"for {self.observer_force_noise()[1]:g}) at rate_hz = {self.rate_hz:g} Hz "
-                    "(a faster rate or a slower pole_rad_s)"
+                    f"{loop.position_noise_rms_m:g} m, contact_force_drift_N_per_sqrt_s = "
+                    f"{loop.contact_force_drift_N_per_sqrt_s:g} N/sqrt(s) at rate_hz = "
+                    f"{self.rate_hz:g} Hz (a faster rate or a slower pole_rad_s)"
                 )
 
     def build_parameters(self) -> tuple[FloatArray, ...]:

@@ -32,13 +32,9 @@ class PositionLoopParams:
             and 216 with 0.3 um; designed for 3 um, 27 with 0.3 um, 76 with 1 um (the force as
             the observer's input: 42 and 102) [m].
         pressure_force_drift_N_per_sqrt_s: The observer's process noise on the pressure force
-            (what the cylinder model leaves out: valve, friction). 200: issue 10's situations
-            missed 25 targets at 30, 19-20 at 60-100, 16 at 200 (the filter takes the pressure
-            force more from the measured motion, less from the command; 0.1 N of sensor noise
-            reaches the contact force at 3e5 N/m with 23 % of its rms, 46 % at 30) [N/sqrt(s)].
+            (what the cylinder model leaves out: valve, friction) [N/sqrt(s)].
         contact_force_drift_N_per_sqrt_s: Its process noise on the contact force, a random
-            walk in the model; at least `CONTACT_DRIFT_PER_NOISE` times the force noise the
-            filter is designed for (`force_controller`) [N/sqrt(s)].
+            walk in the model [N/sqrt(s)].
         valve_limit_V: The valve command saturates at +-this [V].
         design_stiffness_N_per_m: k_0, the contact stiffness the gains are placed for; it must
             keep K_v >= 0 (k_0 <= 3 p^2 M - c) [N/m].
@@ -46,7 +42,7 @@ class PositionLoopParams:
 
     pole_rad_s: float = param(200.0, "rad/s", gt=0.0, le=1e4)
     position_noise_rms_m: float = param(3.0e-6, "m", gt=0.0, le=1e-3)
-    pressure_force_drift_N_per_sqrt_s: float = param(200.0, "N/sqrt(s)", gt=0.0, le=1e6)
+    pressure_force_drift_N_per_sqrt_s: float = param(30.0, "N/sqrt(s)", gt=0.0, le=1e6)
     contact_force_drift_N_per_sqrt_s: float = param(3.0, "N/sqrt(s)", gt=0.0, le=1e6)
     valve_limit_V: float = param(10.0, "V", gt=0.0)
     design_stiffness_N_per_m: float = param(5.0e4, "N/m", ge=0.0, le=1e9)

@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 
 from force_control import _inner_loop as inner
-from force_control import force_controller as fc
 from force_control.exceptions import ScenarioError
 from force_control.force_controller import (
     OBSERVER_OUTPUT,
@@ -100,29 +99,20 @@ def test_the_inner_loop_is_stable_on_every_contact(rate_hz: float, noise_N: floa
 
 
 def test_settings_whose_inner_loop_is_unstable_are_refused() -> None:
-    """A 200 Hz controller with the 200 rad/s poles is unstable even in free motion; the error
-    names the settings (a contact drift below its floor, as set and as designed for). (Session 7's
-    second example, a contact drift of 0.1 N/sqrt(s), is now designed for 30 times the noise
-    floor, 0.6 N/sqrt(s), and stable.)"""
-    with pytest.raises(
-        ScenarioError,
-        match=r"controller\.position_loop: the inner loop is unstable on a contact of 0 N/m .*"
-        r"contact_force_drift_N_per_sqrt_s = 0\.1 N/sqrt\(s\) \(designed for 0\.6\) at "
-        r"rate_hz = 200 Hz",
-    ):
+    """A 200 Hz controller with the 200 rad/s poles is unstable even in free motion."""
+    with pytest.raises(ScenarioError, match=r"controller\.position_loop: the inner loop is "):
+        ControllerConfig(rate_hz=200.0, setpoint_bandwidth_rad_s=0.0).build_parameters()
+    with pytest.raises(ScenarioError, match=r"contact_force_drift_N_per_sqrt_s = 0\.1"):
         ControllerConfig(
-            rate_hz=200.0,
-            setpoint_bandwidth_rad_s=0.0,
-            position_loop=PositionLoopParams(contact_force_drift_N_per_sqrt_s=0.1),
+            position_loop=PositionLoopParams(contact_force_drift_N_per_sqrt_s=0.1)
         ).build_parameters()
 
 
-@pytest.mark.parametrize(("k_e", "share"), [(3.0e4, 0.045), (1.0e5, 0.125), (3.0e5, 0.27)])
+@pytest.mark.parametrize(("k_e", "share"), [(3.0e4, 0.1), (1.0e5, 0.27), (3.0e5, 0.55)])
 def test_sensor_noise_reaches_the_contact_force_attenuated(k_e: float, share: float) -> None:
-    """0.1 N of sensor noise: 3.8 / 10.7 / 23.2 % of it reaches the contact force at 3e4 / 1e5 /
-    3e5 N/m (designed for 3 um of position noise; for 0.1 um 1.5 / 4.2 / 9.3 %). With the
-    pressure force's drift at 30 N/sqrt(s) (session 7) 8.2 / 22.5 / 46.3 %; with the force as the
-    observer's input 12 / 35 / 74 % (a gain of 2.5 at 10-20 Hz)."""
+    """0.1 N of sensor noise: 8.2 / 22.5 / 46.3 % of it reaches the contact force at 3e4 / 1e5 /
+    3e5 N/m (designed for 3 um of position noise; for 0.1 um 2.2 / 6.3 / 13.9 %). With the force
+    as the observer's input it was 12 / 35 / 74 % (a gain of 2.5 at 10-20 Hz)."""
     config = ControllerConfig(sensor=ForceSensorParams(noise_rms_N=0.1))
     a, b = _inner_loop_in_contact(config, k_e)
     # the stationary covariance sum_k A^k B B^T A^kT by doubling (the states' scales, metres to
@@ -150,39 +140,3 @@ def test_a_known_free_pad_takes_the_measured_force_without_moving_the_pressure_f
     (p_free, e_free), (p_bound, e_bound) = estimates
     assert e_free == 0.0 and p_free == 10.0
     assert e_bound > 1.0 and p_bound < 10.0 - 0.1
-
-
-@pytest.mark.parametrize("sample_rate_hz", [200.0, 250.0, 500.0])
-def test_the_contact_drift_follows_the_noise_it_is_designed_for(
-    sample_rate_hz: float, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    """A sensor sampled at 200-500 Hz: its reading held over 5-2 samples counts as sqrt(hold)
-    times the noise, and the contact force's drift is designed CONTACT_DRIFT_PER_NOISE times
-    that (the Kalman recursion with that drift); then the inner loop is stable on every contact
-    up to 1e7 N/m. At the plain 3 N/sqrt(s) it is not on some (200 Hz: from 2e6 N/m)."""
-    config = ControllerConfig(
-        sensor=ForceSensorParams(noise_rms_N=0.1, sample_rate_hz=sample_rate_hz),
-        setpoint_bandwidth_rad_s=0.0,
-    )
-    hold = config.sensor.compute_hold(config.rate_hz)
-    sigma_f = 0.1 * np.sqrt(hold)
-    q_e = max(3.0, fc.CONTACT_DRIFT_PER_NOISE * sigma_f)
-    ad, _, gain = config.build_observer()
-    dt, loop = config.dt_s, config.position_loop
-    q = np.diag([0.0, 0.0, loop.pressure_force_drift_N_per_sqrt_s**2 * dt, q_e**2 * dt])
-    r = np.diag([loop.position_noise_rms_m**2, sigma_f**2])
-    np.testing.assert_allclose(design_kalman_gain(ad, q, r), gain, rtol=1e-12)
-    stiffnesses = np.concatenate([[0.0], np.geomspace(100.0, 1e7, 120)])
-
-    def worst_radius() -> float:
-        pl = config.build_parameters()[4]
-        return max(
-            float(np.max(np.abs(np.linalg.eigvals(inner_loop_in_contact(config, pl, k)[0]))))
-            for k in stiffnesses
-        )
-
-    assert worst_radius() < 0.9999
-    if sample_rate_hz == 200.0:
-        monkeypatch.setattr(fc, "CONTACT_DRIFT_PER_NOISE", 0.0)
-        monkeypatch.setattr(fc.ControllerConfig, "check_inner_loop", lambda self, inner: None)
-        assert worst_radius() > 1.0
