@@ -24,8 +24,12 @@ law is scaled with: at the first onset F over the travel since the last sample w
 then Delta F / Delta y over the last force change of 0.5 N, then 2 N, in the same sense as the
 motion, each re-measure within a factor SECANT_RATIO of the last, clamped to the stiffness
 range; a force that falls while the piston goes deeper (a softer surface) sets it to at most
-the default, but at most SECANT_RATIO softer, and measures again after 2 N. It is measured,
-not estimated, and it plays no part in any bound.
+the default, but at most SECANT_RATIO softer, and measures again after 2 N. A stiffness
+tracker (`track_stiffness`: a Kalman filter of the stiffness and of the force change the
+surface makes, from the piston's own motion) bounds every softer reading once it knows the
+stiffness (a receding surface reads as softer), and a force that falls at once with the piston
+still is a softer surface whichever way the piston was seen to move. It is measured, not
+estimated, and it plays no part in any bound.
 
 `supervise_valve` bounds the valve command so that the pressure force F_p (the observer's,
 from the measured position and force) obeys F_p' <= lambda (F_cap - F_p), F_cap the smaller
@@ -45,6 +49,8 @@ within a margin of the setpoint: a mass M at speed v on a spring k peaks at v sq
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -79,7 +85,14 @@ P_TOUCH_N = 23  # out of contact, a mean force above this says the pad still tou
 P_TOUCH_ALPHA = 24  # that mean's low-pass coefficient per sample
 P_VENT_RATE = 25  # after a lift-off, F_p' <= this times (F - F_p) (0: off) [1/s]
 P_LIFT_OFF_N = 26  # a contact lost from at least this force at once is a lift-off [N]
-N_PARAMS = 27
+P_TRACK_ALPHA = 27  # the stiffness tracker's low-pass coefficient per sample
+P_SENSOR_LAG = 28  # the sensor's lag as a first-order coefficient per sample (1: none)
+P_TRACK_NOISE = 29  # variance of the low-passed force's change per sample [N^2]
+P_TRACK_Q_K = 30  # its stiffness's drift per sample, relative, as a variance
+P_TRACK_Q_C = 31  # its surface term's drift per sample [N^2]
+P_TRACK_U_MIN = 32  # the piston's own motion it learns k from: a step off the mean [m]
+P_TRACK_U_ALPHA = 33  # that mean's low-pass coefficient per sample
+N_PARAMS = 34
 
 TOUCH_TIME_S = 0.05
 """Time constant of the mean force out of contact; it counts from twice this after the loss."""
@@ -101,7 +114,16 @@ S_F_LAST = 13  # force at S_Y_LAST [N]
 S_Y_FREE = 14  # before the first contact: last piston position with no force measured [m]
 S_LIFTED = 15  # 1 when the last contact ended in a lift-off (the force fell at once)
 S_HOLDING = 16  # 1 while holding after a lift-off (before the search)
-N_STATE = 17
+S_T_F = 17  # the stiffness tracker (`track_stiffness`): low-passed force [N], lagged and
+S_T_Y_LAG = 18  # low-passed piston position [m], its stiffness k [N/m] and surface term c
+S_T_Y = 19  # [N per sample], and their covariance P (kk, kc, cc)
+S_T_K = 20
+S_T_C = 21
+S_T_P_KK = 22
+S_T_P_KC = 23
+S_T_P_CC = 24
+S_T_U = 25  # the piston's mean step per sample [m]
+N_STATE = 26
 
 LIFT_OFF_SHARE = 2.0
 """A contact that ends from a force of at least this times the contact threshold (to under half
@@ -112,6 +134,43 @@ SECANT_RATIO = 3.0
 an onset is not limited), and a softer surface sets it at most this factor softer: a surface
 that moves under the pad changes the force with the piston nearly still, which one window read
 as k_max (approaching) or as a softer surface (receding). A 10x change takes three windows."""
+
+TRACK_CUTOFF_HZ = 30.0
+"""The stiffness tracker low-passes the force and the piston position at this cutoff: the force
+noise's change per sample falls by ~30x, the contact's transients (10-20 Hz) pass."""
+TRACK_DRIFT_PER_SQRT_S = 1.0
+"""The tracked stiffness may drift by this share per square root of a second (relative)."""
+TRACK_SURFACE_TIME_S = 0.1
+"""The surface term c drifts by the force noise's change per sample in this time (a surface
+that starts or stops moving, or a stiffness ramp). Faster (10 ms, 0.2 ms) it took every change
+of the force and the tracker never knew k; slower, a surface that starts moving is read as a
+change of k while the piston answers it."""
+TRACK_MOTION_M_S = 2.0e-4
+"""k is learned only from samples whose piston speed differs from its mean (time constant
+TRACK_SURFACE_TIME_S) by more than this [m/s]: the piston's small moves in answer to the force
+noise correlate with it (the loop moves the piston because of the noise), which pulled k down,
+30000 N/m to 4000 N/m over 1.5 s of a still contact."""
+TRACK_BOUND_SD = 2.0
+"""A softer reading is bounded by the tracked stiffness less this many standard deviations:
+k/c are told apart only by the piston's changes of speed, and after a x0.1 ramp over 50 ms
+the tracker still held 9800 +- 2300 N/m (the piston going in at a steady 5 mm/s); bounded by
+it, the right reading (3500 N/m) was held off, and the force settled in 0.508 s."""
+TRACK_GATE = 4.0
+"""An innovation beyond this many of its standard deviations is a jump the piston did not
+make ..."""
+TRACK_JUMP_N = 1.0
+"""... if the force also stands this far [N] from its low-pass (10x the noise's rms): noise alone
+passed the gate a few times a second. Taken by the surface term, and, with the piston still and
+the force falling, as a softer surface."""
+TRACK_SHARE = 0.25
+"""The tracked stiffness bounds softer readings once its standard deviation is under this share
+of it."""
+TRACK_NOISE_SHARE = 10.0
+"""The tracker takes the low-passed force's change per sample as this many times noisier than
+white noise through the low-pass would be: those changes are correlated from sample to sample,
+and taken as white the filter claimed k within 4 % while it scattered by 30 %."""
+TRACK_NOISE_FLOOR_N = 0.01
+"""The tracker assumes at least this force noise [N] (rms), for noise-free runs."""
 
 EXTRAPOLATE_N = 2.0
 """A contact lost while the force fell by more than this in its last sample (a surface that
@@ -128,8 +187,14 @@ def build_supervisor_parameters(
     contact_threshold_N: float,
     stroke_m: float,
     start_stiffness_N_per_m: float,
+    sensor_lag: float = 1.0,
+    force_noise_rms_N: float = 0.0,
 ) -> np.ndarray:
-    """The parameter vector of the supervisor's kernels (`model`: the cylinder designed on)."""
+    """The parameter vector of the supervisor's kernels (`model`: the cylinder designed on).
+
+    `sensor_lag` is the sensor's lag as a first-order coefficient per sample (1: none), and
+    `force_noise_rms_N` its noise [N]: the stiffness tracker lags the piston position alike.
+    """
     sup = supervisor
     p = np.zeros(N_PARAMS)
     p[P_DT] = dt_s
@@ -157,6 +222,15 @@ def build_supervisor_parameters(
     p[P_TOUCH_ALPHA] = -np.expm1(-dt_s / TOUCH_TIME_S)
     p[P_VENT_RATE] = 1.0 / dt_s
     p[P_LIFT_OFF_N] = LIFT_OFF_SHARE * contact_threshold_N
+    alpha = -np.expm1(-2.0 * np.pi * TRACK_CUTOFF_HZ * dt_s)
+    p[P_TRACK_ALPHA] = alpha
+    p[P_SENSOR_LAG] = sensor_lag
+    sigma = max(force_noise_rms_N, TRACK_NOISE_FLOOR_N)
+    p[P_TRACK_NOISE] = TRACK_NOISE_SHARE * (alpha * sigma) ** 2 * 2.0 / (2.0 - alpha)
+    p[P_TRACK_Q_K] = TRACK_DRIFT_PER_SQRT_S**2 * dt_s
+    p[P_TRACK_Q_C] = p[P_TRACK_NOISE] * dt_s / TRACK_SURFACE_TIME_S
+    p[P_TRACK_U_MIN] = TRACK_MOTION_M_S * dt_s
+    p[P_TRACK_U_ALPHA] = -np.expm1(-dt_s / TRACK_SURFACE_TIME_S)
     return p
 
 
@@ -169,6 +243,73 @@ def reset_supervisor(p: np.ndarray, s: np.ndarray, y0: float) -> None:
     s[S_K_SECANT] = p[P_K_START]
     s[S_T_LOST] = -1.0
     s[S_Y_FREE] = y0
+
+
+@njit(inline=True)
+def start_tracker(p: np.ndarray, s: np.ndarray, f: float, y: float, k: float) -> None:
+    """At a contact onset: the tracker starts from stiffness k [N/m], unknown (sd k)."""
+    s[S_T_F], s[S_T_Y_LAG], s[S_T_Y] = f, y, y
+    s[S_T_K], s[S_T_C] = k, 0.0
+    s[S_T_P_KK], s[S_T_P_KC], s[S_T_P_CC] = k * k, 0.0, 100.0 * p[P_TRACK_NOISE]
+    s[S_T_U] = 0.0
+
+
+@njit(inline=True)
+def track_stiffness(p: np.ndarray, s: np.ndarray, f: float, y: float) -> bool:
+    """One sample of the stiffness tracker, in contact: force f [N], piston y [m].
+
+    On a spring surface F = k (y - y_e), so per sample dF = k dy + c, c = -k dy_e the force
+    change the piston did not make (a surface that moves; a stiffness that changes gives a
+    pulse). A Kalman filter of (k, c), both random walks, on dF and dy low-passed alike at
+    TRACK_CUTOFF_HZ (the position lagged first as the sensor lags the force): k is learned
+    only from the piston's own motion (its speed off its mean by TRACK_MOTION_M_S), c takes
+    what the surface does. A jump (TRACK_GATE, TRACK_JUMP_N) is put on c alone, the
+    low-passes restart and k is unknown again. Returns True at a jump with the piston still.
+    It reads F and y only (never the law's estimates). About 50 flops and one division per
+    sample.
+    """
+    a = p[P_TRACK_ALPHA]
+    f_old, y_old = s[S_T_F], s[S_T_Y]
+    s[S_T_F] += a * (f - f_old)
+    s[S_T_Y_LAG] += p[P_SENSOR_LAG] * (y - s[S_T_Y_LAG])
+    s[S_T_Y] += a * (s[S_T_Y_LAG] - y_old)
+    z = s[S_T_F] - f_old
+    u = s[S_T_Y] - y_old
+    s[S_T_U] += p[P_TRACK_U_ALPHA] * (u - s[S_T_U])
+    k, c = s[S_T_K], s[S_T_C]
+    p_kk = s[S_T_P_KK] + p[P_TRACK_Q_K] * k * k
+    p_kc = s[S_T_P_KC]
+    p_cc = s[S_T_P_CC] + p[P_TRACK_Q_C]
+    e = z - k * u - c
+    still = abs(u - s[S_T_U]) < p[P_TRACK_U_MIN]
+    if still:
+        u = 0.0  # not the piston's own motion: the sample is taken as one of c alone
+    h_k = p_kk * u + p_kc  # P h, h = (u, 1)
+    h_c = p_kc * u + p_cc
+    r = p[P_TRACK_NOISE]
+    var = u * h_k + h_c + r
+    if e * e > TRACK_GATE * TRACK_GATE * var and abs(f - f_old) > TRACK_JUMP_N:
+        # A jump the piston did not make: the low-passes restart from this sample (their
+        # tail would read as a force that follows the piston); c's variance grows by the
+        # jump, and k is unknown again (a stiffness that jumps is such a jump).
+        s[S_T_F], s[S_T_Y] = f, s[S_T_Y_LAG]
+        s[S_T_P_KK], s[S_T_P_KC], s[S_T_P_CC] = max(p_kk, k * k), 0.0, p_cc + e * e
+        return still
+    inverse = 1.0 / var
+    g_k, g_c = h_k * inverse, h_c * inverse
+    s[S_T_K] = min(max(k + g_k * e, p[P_K_LOW]), p[P_K_HIGH])
+    s[S_T_C] = c + g_c * e
+    s[S_T_P_KK] = p_kk - g_k * h_k
+    s[S_T_P_KC] = p_kc - g_k * h_c
+    s[S_T_P_CC] = p_cc - g_c * h_c
+    return False
+
+
+@njit(inline=True)
+def tracked_stiffness(s: np.ndarray) -> float:
+    """The tracker's stiffness [N/m] once known within TRACK_SHARE, else -1."""
+    k = s[S_T_K]
+    return k if s[S_T_P_KK] < (TRACK_SHARE * k) ** 2 else -1.0
 
 
 @njit(inline=True)
@@ -201,10 +342,23 @@ def observe_contact(p: np.ndarray, s: np.ndarray, f: float, y: float) -> bool:
         # The secant over the last force change of at least `step`: the first after 0.5 N
         # (from the onset), later after 2 N. A change of force in the other sense than the
         # motion (the surface moved) restarts it without a new value.
+        jump = False
+        if onset:
+            start_tracker(p, s, f, y, s[S_K_SECANT])
+        else:
+            jump = track_stiffness(p, s, f, y)
         dy = y - s[S_Y_ONSET]
         df = f - s[S_F_ONSET]
         step = 0.5 if s[S_SECANT_SET] < 0.5 else 2.0
-        if abs(df) > step:
+        k_t = tracked_stiffness(s) if s[S_SECANT_SET] > 0.5 else -1.0
+        k_s = s[S_K_SECANT]
+        if jump and df < 0.0 and s[S_SECANT_SET] > 0.5:
+            # The force fell at once, more than the piston's motion explains: a softer
+            # surface, whichever way the noise moved the piston (a piston seen slightly back
+            # read the 9 N fall of a x0.1 drop as 3x stiffer: 0.675 s to settle).
+            s[S_K_SECANT] = max(min(k_s, p[P_K_START]), k_s / SECANT_RATIO, p[P_K_LOW])
+            s[S_Y_ONSET], s[S_F_ONSET] = y, f
+        elif abs(df) > step:
             if df * dy > 0.0:
                 k_new = df / dy
                 if s[S_SECANT_SET] > 0.5:
@@ -212,18 +366,23 @@ def observe_contact(p: np.ndarray, s: np.ndarray, f: float, y: float) -> bool:
                     # under the pad changes the force with the piston nearly still, and one
                     # window read k_max (the law's gain 10x too low: a surface approaching
                     # at 2 mm/s held the force at the cap, 10 N over F_d).
-                    k_s = s[S_K_SECANT]
                     k_new = min(max(k_new, k_s / SECANT_RATIO), SECANT_RATIO * k_s)
-                s[S_K_SECANT] = min(max(k_new, p[P_K_LOW]), p[P_K_HIGH])
                 s[S_SECANT_SET] = 1.0
             elif df < 0.0:
-                # The surface went softer under the pad (or receded): at most the default,
-                # but at most SECANT_RATIO softer than measured, and the next re-measure is
+                # The surface went softer under the pad (or receded): at most the default, but
+                # at most SECANT_RATIO softer than measured, and the next re-measure is
                 # limited as well. A receding surface reads as softer: set to the default
                 # (3000 N/m at 3e4) and measured afresh after 0.5 N, the law's gain went 10x
                 # too high and the loop rang at ~40 Hz (2 mm/s: 1.44 N, 3.5 N nonlinear).
-                k_s = s[S_K_SECANT]
-                s[S_K_SECANT] = max(min(k_s, p[P_K_START]), k_s / SECANT_RATIO)
+                k_new = max(min(k_s, p[P_K_START]), k_s / SECANT_RATIO)
+            else:
+                k_new = k_s  # the force rose with the piston back: the surface rose
+            if k_new < k_s and k_t > 0.0:
+                # Read softer, while the tracker knows the stiffness: no softer than it (a
+                # surface receding at 5 mm/s read as softer 59 times in 2 s, the law's gain
+                # up to 10x too high: a 17 Hz ringing, 3.9 N).
+                k_new = max(k_new, min(k_t - TRACK_BOUND_SD * math.sqrt(s[S_T_P_KK]), k_s))
+            s[S_K_SECANT] = min(max(k_new, p[P_K_LOW]), p[P_K_HIGH])
             s[S_Y_ONSET], s[S_F_ONSET] = y, f
     elif s[S_T_LOST] >= 0.0:
         if s[S_CONTACT] > 0.5:

@@ -246,6 +246,8 @@ class ControllerConfig:
             contact_threshold_N=contact_n,
             stroke_m=self.stroke_m,
             start_stiffness_N_per_m=imp.reference_stiffness_N_per_m,
+            sensor_lag=front[law.P_LAG],
+            force_noise_rms_N=self.sensor.noise_rms_N,
         )
         if supervisor[P_SUP_APPROACH] == 0.0:
             supervisor[P_SUP_APPROACH] = 1e3  # no limit: the law drives the approach

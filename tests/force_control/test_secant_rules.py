@@ -67,3 +67,79 @@ def test_a_surface_that_reads_softer_sets_the_secant_at_most_its_ratio_softer() 
     for i in range(1, 11):
         sup.observe_contact(ps, ss, f + 0.25 * i, y + 0.1e-6 * i)
     np.testing.assert_allclose(ss[sup.S_K_SECANT], 3.0e4)
+
+
+DT_S = 1.0e-3
+K_E = 3.0e4  # [N/m]
+
+
+def _tracked(ps: np.ndarray, ss: np.ndarray, samples: list[tuple[float, float]]) -> None:
+    """Feed (force [N], piston [m]) samples to observe_contact, one per controller sample."""
+    for f, y in samples:
+        sup.observe_contact(ps, ss, f, y)
+
+
+def _wobble(
+    n: int, start: int, y_e0: float, speed: float, rng: np.random.Generator, swing: float
+) -> list:
+    """A piston pressing 10 N into a 3e4 N/m surface that moves at `speed` [m/s] from y_e0,
+    followed with a 20 ms lag and swinging by `swing` [m] at 17 Hz by itself (the loop's
+    ringing), force noise 0.1 N: (force [N], piston [m]) per sample."""
+    samples = []
+    lag = speed * 0.02  # how far the piston's mean trails the surface [m]
+    for i in range(start, start + n):
+        y_e = y_e0 + speed * (i - start) * DT_S
+        lag += DT_S / 0.02 * (speed * 0.02 - lag)
+        y = y_e - lag + 10.0 / K_E + swing * np.sin(2.0 * np.pi * 17.0 * i * DT_S)
+        samples.append((K_E * (y - y_e) + 0.1 * rng.standard_normal(), y))
+    return samples
+
+
+def test_the_tracker_learns_the_stiffness_from_the_piston_s_own_motion() -> None:
+    # A still surface under a piston that swings 20 um by itself: the tracker knows k (within
+    # TRACK_SHARE) and is right within 15 %.
+    ps, ss, y = _in_contact(K_E)
+    _tracked(ps, ss, _wobble(600, 0, y - 10.0 / K_E, 0.0, np.random.default_rng(1), 20.0e-6))
+    np.testing.assert_allclose(sup.tracked_stiffness(ss), K_E, rtol=0.15)
+
+
+def test_the_tracker_learns_nothing_from_a_piston_that_stands() -> None:
+    # The piston still (its moves in answer to the noise are below TRACK_MOTION_M_S): the
+    # tracker never knows k, so it bounds nothing.
+    ps, ss, y = _in_contact(K_E)
+    rng = np.random.default_rng(3)
+    _tracked(ps, ss, [(10.0 + 0.1 * rng.standard_normal(), y) for _ in range(2000)])
+    assert sup.tracked_stiffness(ss) < 0.0
+
+
+def test_a_receding_surface_known_to_the_tracker_is_not_read_as_softer() -> None:
+    # The force falls 3 N over 60 ms while the surface recedes at 5 mm/s and the piston
+    # follows, deeper (the old rule: the default or 3x softer, 1e4 N/m: the loop's gain 3x too
+    # high, a 17 Hz ringing). The tracker, which learned k from the piston's own swing, bounds
+    # the reading at its value less two standard deviations.
+    ps, ss, y = _in_contact(K_E)
+    rng = np.random.default_rng(2)
+    y_e0 = y - 10.0 / K_E
+    _tracked(ps, ss, _wobble(600, 0, y_e0, 0.005, rng, 20.0e-6))
+    assert sup.tracked_stiffness(ss) > 0.0  # known
+    y_e = y_e0 + 0.005 * 600 * DT_S
+    y = ss[sup.S_Y_LAST]
+    ss[sup.S_Y_ONSET], ss[sup.S_F_ONSET] = y, 10.0  # a window from here
+    for i in range(60):
+        y_e += 0.005 * DT_S
+        f = 10.0 - 3.0 * (i + 1) / 60
+        y = y_e + f / K_E + 20.0e-6 * np.sin(2.0 * np.pi * 17.0 * (600 + i) * DT_S)
+        sup.observe_contact(ps, ss, f + 0.1 * rng.standard_normal(), y)
+    assert y > ss[sup.S_Y_BEFORE] - 60 * 0.005 * DT_S  # the piston went deeper: "softer"
+    # bounded by the tracker (here 0.46 K_E), not the rule's K_E / 3
+    assert ss[sup.S_K_SECANT] >= 0.4 * K_E
+
+
+def test_a_force_that_falls_at_once_with_the_piston_still_is_a_softer_surface() -> None:
+    # A x0.1 drop: the force falls 10 -> 1 N in a sample while the piston, seen 0.5 um back
+    # (noise), does not move by itself. The plain window reads 9 N over -0.5 um: stiffer
+    # (3x, the ratio); it is a softer surface: the default, at most 3x softer.
+    ps, ss, y = _in_contact(K_E)
+    _tracked(ps, ss, [(10.0, y)] * 200)
+    sup.observe_contact(ps, ss, 1.0, y - 0.5e-6)
+    np.testing.assert_allclose(ss[sup.S_K_SECANT], K_E / sup.SECANT_RATIO)
