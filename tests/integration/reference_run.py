@@ -16,7 +16,9 @@ retaken in session 6 after the secant rule and anti-windup, v_s's rule behind a 
 setpoint, the lift-off hold and the secant ratio (again only force figures and columns: polish
 rms 0.4525 -> 0.4540 N, peak 10.19 N); retaken in session 7 after the inner loop's observer
 became a Kalman filter of (y, y', F_p, F_e) (only force figures and columns: polish rms
-0.4540 -> 0.4520 N, peak 10.19 -> 10.12 N).
+0.4540 -> 0.4520 N, peak 10.19 -> 10.12 N); retaken in session 8 after Eq. 25's target
+floor, v_s's two rules and the secant's stiffness tracker (only force figures and columns:
+polish rms 0.4520 -> 0.4515 N, peak 10.12 -> 10.10 N).
 Runtimes, the job's source path and the program's hash (its header names the job file) are
 left out; every other number of report.json is kept, with every 5000th trajectory and force row.
 """

@@ -69,9 +69,9 @@ def test_default_program_checks_against_its_trajectory(default_run: Path) -> Non
 
 @pytest.mark.xfail(
     strict=True,
-    reason="issue 10: on the nonlinear cylinder (the job default) the force is 1.42 N off F_d "
-    "outside the board/aluminium crossings (bound 1 N) and 2.53 N while crossing (bound 2 N; "
-    "noise seeds 0-4: up to 1.74 / 3.43 N): "
+    reason="issue 10: on the nonlinear cylinder (the job default) the force is 1.41 N off F_d "
+    "outside the board/aluminium crossings (bound 1 N) and 2.54 N while crossing (bound 2 N; "
+    "noise seeds 0-4: up to 1.74 / 3.76 N): "
     "the supervisor's measured secant stiffness, which scales the loop, lags the stiffness "
     "ramp under the pad (and moves at most 3x per window)",
 )
