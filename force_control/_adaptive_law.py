@@ -201,6 +201,7 @@ def adaptive_step(
         # Type-2 loop: the base moves at the surface's velocity v_s (integrated from the force
         # error) plus w_i times the normalised error, plus the setpoint's own change.
         w, dt = p[P_INTEGRAL_W], p[P_DT]
+        df_d = f_d - s[S_F_PREVIOUS]  # the setpoint's change over the sample
         if p[P_LOOP_SHARE] > 0.0:
             w = min(w, p[P_LOOP_SHARE] * p[P_LOOP_NUM] / (p[P_LOOP_DEN] + k_measured))
         if e < -WINDUP_N and s[S_Y_I] > y:
@@ -228,10 +229,7 @@ def adaptive_step(
         elif (
             measured
             and abs(e) < VELOCITY_BAND_N
-            and (
-                abs(f_d - s[S_F_PREVIOUS]) <= SETPOINT_STILL_N_PER_S * p[P_DT]
-                or (f_d - s[S_F_PREVIOUS]) * e < 0.0
-            )
+            and (abs(df_d) <= SETPOINT_STILL_N_PER_S * dt or df_d * e < 0.0)
         ):
             # v_s follows a surface that moves; a larger error is a transient (a loading, a
             # change of stiffness) that the proportional path takes. While the setpoint moves
@@ -246,7 +244,6 @@ def adaptive_step(
             # under F_d for 0.25 s; nonlinear x10 at 3e4 N/m, F_d 10: settled in 0.532 s,
             # 0.374 s with the rule).
             v_s = s[S_V_S] + dt * p[P_VELOCITY_W] * w * e / k_measured
-            df_d = f_d - s[S_F_PREVIOUS]
             if abs(df_d) > SETPOINT_STILL_N_PER_S * dt:
                 # A brake (an error ahead of the moving setpoint) winds v_s, against the
                 # setpoint's motion, to at most BRAKE_N_PER_S / k_s.

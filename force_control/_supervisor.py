@@ -349,10 +349,10 @@ def observe_contact(p: np.ndarray, s: np.ndarray, f: float, y: float) -> bool:
             jump = track_stiffness(p, s, f, y)
         dy = y - s[S_Y_ONSET]
         df = f - s[S_F_ONSET]
-        step = 0.5 if s[S_SECANT_SET] < 0.5 else 2.0
-        k_t = tracked_stiffness(s) if s[S_SECANT_SET] > 0.5 else -1.0
+        was_set = s[S_SECANT_SET] > 0.5  # measured before in this contact
+        step = 2.0 if was_set else 0.5
         k_s = s[S_K_SECANT]
-        if jump and df < 0.0 and s[S_SECANT_SET] > 0.5:
+        if jump and df < 0.0 and was_set:
             # The force fell at once, more than the piston's motion explains: a softer
             # surface, whichever way the noise moved the piston (a piston seen slightly back
             # read the 9 N fall of a x0.1 drop as 3x stiffer: 0.675 s to settle).
@@ -361,7 +361,7 @@ def observe_contact(p: np.ndarray, s: np.ndarray, f: float, y: float) -> bool:
         elif abs(df) > step:
             if df * dy > 0.0:
                 k_new = df / dy
-                if s[S_SECANT_SET] > 0.5:
+                if was_set:
                     # A re-measure moves it by at most SECANT_RATIO: a surface that moves
                     # under the pad changes the force with the piston nearly still, and one
                     # window read k_max (the law's gain 10x too low: a surface approaching
@@ -377,7 +377,8 @@ def observe_contact(p: np.ndarray, s: np.ndarray, f: float, y: float) -> bool:
                 k_new = max(min(k_s, p[P_K_START]), k_s / SECANT_RATIO)
             else:
                 k_new = k_s  # the force rose with the piston back: the surface rose
-            if k_new < k_s and k_t > 0.0:
+            k_t = tracked_stiffness(s) if k_new < k_s and was_set else -1.0
+            if k_t > 0.0:
                 # Read softer, while the tracker knows the stiffness: no softer than it (a
                 # surface receding at 5 mm/s read as softer 59 times in 2 s, the law's gain
                 # up to 10x too high: a 17 Hz ringing, 3.9 N).
