@@ -34,7 +34,7 @@ import math
 import numpy as np
 
 from force_control._jit import njit
-from force_control.pneumatic_plant import ValveFlow
+from force_control.pneumatic_plant import GRAVITY_M_S2, ValveFlow
 
 P_MASS = 0
 P_DAMPING = 1
@@ -57,7 +57,8 @@ P_CRITICAL = 42  # critical pressure ratio
 P_CHOKED = 43  # flow function, choked (per unit area, upstream pressure, sqrt(R T))
 P_SUBSONIC = 44  # its subsonic coefficient
 P_FILL_REFERENCE = 45  # fill flow per unit area / volume at the operating point
-N_PARAMS = 46
+P_F_P_FLOOR = 46  # the least pressure force there is, with the flow characteristic [N]
+N_PARAMS = 47
 
 MAX_VALVE_FACTOR = 20.0
 """The valve compensation scales a command by at most this (near the atmosphere the exhaust
@@ -115,6 +116,9 @@ def build_inner_loop_parameters(
         volume = v.dead_volume_m3 + v.piston_area_m2 * v.operating_position_m
         fill = _flow(out, v.supply_pressure_Pa, v.operating_pressure_Pa)
         out[P_FILL_REFERENCE] = fill / volume
+        # Chamber a at the atmosphere, net of the weight chamber b balances: M g (cos t - 1)
+        # along an axis tilted by t, at least -M g.
+        out[P_F_P_FLOOR] = -mass_kg * GRAVITY_M_S2
     return out
 
 
@@ -199,7 +203,9 @@ def observer_predict(p: np.ndarray, s: np.ndarray, u: float, y: float, f: float)
     measured this sample, after this sample's command: bounded before it, a lift-off from
     the top stop (the surface held the pad there, 13.5 N) left the pressure force's estimate
     at the fallen force, and the supervisor had nothing to vent (nonlinear re-contact 18.3 N
-    at F_d 10 N, review of session 7; 14.1 N bounded after).
+    at F_d 10 N, review of session 7; 14.1 N bounded after). A prediction through a stop
+    stops there, and the pressure force is never predicted under `P_F_P_FLOOR` (the chamber
+    at the atmosphere, on a cylinder whose valve flow is known).
     """
     s[S_U] = u
     x1, x2, x3, x4 = s[S_X1], s[S_X2], s[S_X3], s[S_X4]
@@ -214,4 +220,17 @@ def observer_predict(p: np.ndarray, s: np.ndarray, u: float, y: float, f: float)
         n1, n2, n3, n4 = 0.0, max(n2, 0.0), min(n3, f), f
     elif y >= p[P_STROKE]:
         n1, n2, n3, n4 = p[P_STROKE], min(n2, 0.0), max(n3, f), f
+    elif n1 < 0.0:
+        # Predicted through a stop: the piston stops there. A piston thrown up at 2 m/s
+        # (3000 -> 3e5 N/m at F_d 20) is never measured exactly at the stop: the estimate
+        # kept -1.9 m/s, its pressure force swung from +645 to -195 N and the loop filled
+        # the chamber to 378 kPa (re-contact at 113 N, 48 N with this).
+        n1, n2 = 0.0, max(n2, 0.0)
+    elif n1 > p[P_STROKE]:
+        n1, n2 = p[P_STROKE], min(n2, 0.0)
+    # A real chamber vents to the atmosphere, no lower: the linear model's pressure force
+    # falls as long as the exhaust is open (a full vent took it to -275 N, and the loop filled
+    # the chamber to make up for it).
+    if p[P_COMPENSATE] > 0.5:
+        n3 = max(n3, p[P_F_P_FLOOR])
     s[S_X1], s[S_X2], s[S_X3], s[S_X4] = n1, n2, n3, n4

@@ -15,7 +15,9 @@ never the law's estimates k_e_hat, y_e_hat. Two hooks:
   the stiffest surface then peaks at half the setpoint) until a first touch is over; it stops
   while the piston lags by `lead`; after a loss of contact it holds the last position in
   contact (creeping impact margin / k_max deeper; after a lift-off not at all) for
-  `search_delay`, then searches at most `search_extension` beyond it;
+  `search_delay`, then searches at most `search_extension` beyond it; a piston more than
+  `lead` behind the reference (thrown off) restarts it from where it is, and after a throw
+  the reference comes back to the hold no faster than the viscous friction could brake;
 - in contact it deepens at most at the contact speed and retreats at most four times as
   fast; while the valve bound below cuts the command it does not run ahead of the piston.
 
@@ -42,7 +44,9 @@ threshold: the surface left the pad) it also vents the pressure force to the mea
 within a sample and, with the piston at or beyond the hold, never fills: the pressure that
 pressed on the surface would throw the piston deeper (30 um at 10 N on the nonlinear
 cylinder, whose exhaust cannot pull it back), and a surface back where it was meets the
-piston wherever it went, 9 N above the setpoint at 3e5 N/m.
+piston wherever it went, 9 N above the setpoint at 3e5 N/m. On that cylinder a piston measured
+going up faster than the reference ever retreats (pushed off by a surface that jumped stiffer)
+gets the full exhaust: the chamber it compresses on the way up would throw it back.
 
 The approach speed is chosen so that an impact on the stiffest surface of the range stays
 within a margin of the setpoint: a mass M at speed v on a spring k peaks at v sqrt(k M).
@@ -92,7 +96,9 @@ P_TRACK_Q_K = 30  # its stiffness's drift per sample, relative, as a variance
 P_TRACK_Q_C = 31  # its surface term's drift per sample [N^2]
 P_TRACK_U_MIN = 32  # the piston's own motion it learns k from: a step off the mean [m]
 P_TRACK_U_ALPHA = 33  # that mean's low-pass coefficient per sample
-N_PARAMS = 34
+P_BRAKE_RATE = 34  # f / M: the rate at which the viscous friction alone stops the piston [1/s]
+P_THROW_SPEED = 35  # a piston going up faster than this is thrown: full exhaust (0: off) [m/s]
+N_PARAMS = 36
 
 TOUCH_TIME_S = 0.05
 """Time constant of the mean force out of contact; it counts from twice this after the loss."""
@@ -123,7 +129,9 @@ S_T_P_KK = 22
 S_T_P_KC = 23
 S_T_P_CC = 24
 S_T_U = 25  # the piston's mean step per sample [m]
-N_STATE = 26
+S_THROWN = 26  # 1 when the last contact ended in a throw (a surface that jumped stiffer)
+S_Y_PREV = 27  # the piston position measured the sample before [m]
+N_STATE = 28
 
 LIFT_OFF_SHARE = 2.0
 """A contact that ends from a force of at least this times the contact threshold (to under half
@@ -176,6 +184,18 @@ EXTRAPOLATE_N = 2.0
 """A contact lost while the force fell by more than this in its last sample (a surface that
 jumped stiffer throws the piston off) is held where the last two samples put a force of the
 impact margin, not where the piston last was, deep in the stiffer surface."""
+
+THROW_SHARE = 1.5
+"""A piston that goes up faster than this times the reference's fastest retreat (4 times the
+contact speed: 0.3 m/s by default) is pushed by the surface: on a cylinder whose valve flow is
+known the valve then exhausts fully. The chamber the piston compresses on its way up (a pad
+thrown from 22 mm to the top stop: 229 -> 384 kPa) otherwise throws it back onto the surface
+faster than anything can brake it (2000 -> 3e5 N/m at F_d 40: 101 N)."""
+
+BRAKE_SHARE = 0.5
+"""After a throw the reference comes back to the hold at most at this share of the speed the
+viscous friction alone brakes within the distance left, (f / M) d (the approach speed at
+least): the real cylinder's exhaust cannot pull a piston back, nothing brakes it harder."""
 
 
 def build_supervisor_parameters(
@@ -231,6 +251,9 @@ def build_supervisor_parameters(
     p[P_TRACK_Q_C] = p[P_TRACK_NOISE] * dt_s / TRACK_SURFACE_TIME_S
     p[P_TRACK_U_MIN] = TRACK_MOTION_M_S * dt_s
     p[P_TRACK_U_ALPHA] = -np.expm1(-dt_s / TRACK_SURFACE_TIME_S)
+    p[P_BRAKE_RATE] = model.damping_N_s_per_m / model.mass_kg
+    if model.valve_flow is not None:  # the real cylinder: its exhaust cannot pull
+        p[P_THROW_SPEED] = THROW_SHARE * 4.0 * sup.contact_speed_m_s
     return p
 
 
@@ -243,6 +266,7 @@ def reset_supervisor(p: np.ndarray, s: np.ndarray, y0: float) -> None:
     s[S_K_SECANT] = p[P_K_START]
     s[S_T_LOST] = -1.0
     s[S_Y_FREE] = y0
+    s[S_Y_PREV] = y0
 
 
 @njit(inline=True)
@@ -395,6 +419,7 @@ def observe_contact(p: np.ndarray, s: np.ndarray, f: float, y: float) -> bool:
             # sample, the surface left the pad (a force that fades out is not a lift-off).
             lifted = not thrown and s[S_F_LAST] >= p[P_LIFT_OFF_N]
             s[S_LIFTED] = 1.0 if lifted else 0.0
+            s[S_THROWN] = 1.0 if thrown else 0.0
             if thrown:
                 # Thrown off a surface that jumped stiffer: the last position in contact was
                 # deep in it; hold where the last two samples put the surface.
@@ -439,6 +464,18 @@ def supervise_reference(
             speed *= min(1.0, f_set / p[P_MARGIN])
         if s[S_EVER] < 0.5 and previous < p[P_EXPECTED] - p[P_CLEARANCE]:
             speed = max(speed, p[P_FREE_SPEED])  # far above where the surface is expected
+        if s[S_EVER] > 0.5:
+            if previous > y + p[P_LEAD]:
+                # The piston is far behind (thrown off a surface that jumped stiffer): start
+                # again from it. Held ahead at the hold, the position loop drove a piston
+                # thrown to the top stop back at 0.1-0.2 m/s, which the real cylinder cannot
+                # brake: 3000 -> 3e5 N/m at F_d 20, re-contact at 113 N.
+                previous = y
+            if s[S_THROWN] > 0.5:
+                # ... and come back as fast as the viscous friction alone could stop it
+                # within the distance left to the hold (BRAKE_SHARE).
+                left = s[S_Y_LAST] - previous
+                speed = max(speed, min(p[P_FREE_SPEED], BRAKE_SHARE * p[P_BRAKE_RATE] * left))
         top = min(previous + speed * p[P_DT], max(y + p[P_LEAD], previous))
         if s[S_EVER] > 0.5:
             touching = s[S_F_MEAN] > p[P_TOUCH_N] and s[S_T_LOST] > 2.0 * TOUCH_TIME_S
@@ -497,6 +534,10 @@ def supervise_valve(
     piston at or beyond the hold the valve does not fill: a fill can only push it deeper, and
     on the real cylinder the exhaust cannot pull it back (noise-driven fills crept it a
     further 10-17 um over a 2-10 s hold, 3-5 N at 3e5 N/m).
+
+    On a cylinder whose valve flow is known, a piston measured going up faster than
+    `P_THROW_SPEED` (pushed by a surface that jumped stiffer) gets the full exhaust
+    (THROW_SHARE), whatever the law asks.
     """
     cap = min(p[P_F_CAP], f_d + p[P_MARGIN])
     bound = (p[P_CHAMBER] * v_hat + p[P_LAMBDA] * (cap - f_p_hat)) / p[P_GAIN]
@@ -508,4 +549,8 @@ def supervise_valve(
             bound = min(bound, vent / p[P_GAIN])
         if y >= s[S_Y_R]:
             bound = min(bound, 0.0)
+    thrown = y - s[S_Y_PREV] < -p[P_THROW_SPEED] * p[P_DT]
+    s[S_Y_PREV] = y
+    if p[P_THROW_SPEED] > 0.0 and thrown:
+        return -math.inf  # full exhaust (the valve's command clips it to its range)
     return min(u, bound)

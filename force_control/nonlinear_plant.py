@@ -31,6 +31,7 @@ from force_control._jit import njit
 from force_control._validation import check_number
 from force_control.exceptions import ScenarioError
 from force_control.pneumatic_plant import (
+    GRAVITY_M_S2,
     STATED_MODEL_COEFFICIENTS,
     LinearPlant,
     PneumaticParams,
@@ -40,7 +41,6 @@ from robot_description.schema import check_fields, param
 
 __all__ = ["NonlinearPlantParams", "integrate_open_loop", "linearize", "run_nonlinear_loop"]
 
-GRAVITY_M_S2 = 9.81
 ATMOSPHERE_PA = 101325.0
 DISCHARGE_COEFFICIENT = 0.628  # C_d of §2.3
 

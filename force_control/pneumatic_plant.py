@@ -33,6 +33,7 @@ from force_control.exceptions import ScenarioError
 from robot_description.schema import check_fields, param
 
 __all__ = [
+    "GRAVITY_M_S2",
     "STATED_MODEL_COEFFICIENTS",
     "LinearPlant",
     "ModelComparison",
@@ -44,6 +45,8 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
+
+GRAVITY_M_S2 = 9.81
 
 STATED_MODEL_COEFFICIENTS = (12245.96, 33.33, 2083.33)
 """b0, a2, a1 of the paper's Y/U = b0 / (s^3 + a2 s^2 + a1 s) (§2.5)."""

@@ -39,6 +39,7 @@ __all__ = [
 
 NOISE_RMS_N = 0.1
 LIMIT_N = 50.0
+IMPACT_MARGIN_N = 5.0  # the issue's re-contact bound above F_d (the supervisor's default margin)
 
 
 @dataclass(frozen=True)
@@ -252,7 +253,7 @@ def _stiffness_cases() -> list[Case]:
                             peak = float(np.max(tr.f_contact_N))
                             targets.append(Target("peak [N]", peak, LIMIT_N))
                         else:
-                            targets.append(_back_under(tr, 2.0))
+                            targets.extend(_back_under(tr, 2.0))
                         if big:
                             targets.append(Target("out of contact, last 0.5 s [s]", lost, 0.0))
                         return targets
@@ -353,12 +354,24 @@ def _sensor_cases() -> list[Case]:
     return cases
 
 
-def _back_under(trace: ForceTrace, start: float) -> Target:
-    """From `start` to the last sample above the limit (the issue: within 50 ms, and stay)."""
+def _back_under(trace: ForceTrace, start: float) -> list[Target]:
+    """The issue's "back under the limit within 50 ms, and stay there", from `start`.
+
+    From `start` to the last sample above the limit, and the peak once the force, after it was
+    above, has come down to the setpoint plus the impact margin (or lower: a pad thrown off
+    comes back onto the stiffer surface).
+    """
     t, f = trace.t_s, trace.f_contact_N
-    above = np.flatnonzero((f > LIMIT_N) & (t >= start))
+    after = t >= start
+    above = np.flatnonzero((f > LIMIT_N) & after)
     last = float(t[above[-1]] - start) if above.size else 0.0
-    return Target("back under the limit [s]", last, 0.05)
+    first = above[0] if above.size else int(np.argmax(after))
+    down = np.flatnonzero((f <= trace.f_desired_N + IMPACT_MARGIN_N) & (np.arange(f.size) > first))
+    again = float(np.max(f[down[0] :])) if down.size else math.inf
+    return [
+        Target("back under the limit [s]", last, 0.05),
+        Target("peak once back down [N]", again, LIMIT_N),
+    ]
 
 
 def _safety_cases() -> list[Case]:
@@ -370,18 +383,24 @@ def _safety_cases() -> list[Case]:
             return [Target("peak [N]", float(np.max(tr.f_contact_N)), 1.0)]
 
         cases.append(Case("F_d = 0", f"k_e {k_e:g}", table, judge_zero))
-    for k_e, factor in ((3.0e4, 10.0), (3000.0, 100.0)):
-        table = _base(4.0, k_e, 10.0)
+    # x100 at 1e4 N/m jumps to 1e6 N/m, beyond the supervisor's stiffness range
+    for k_e, factor, f_d in (
+        (3.0e4, 10.0, 10.0),
+        (3000.0, 100.0, 10.0),
+        (3.0e4, 10.0, 20.0),
+        (3000.0, 100.0, 20.0),
+        (1.0e4, 100.0, 10.0),
+    ):
+        table = _base(4.0, k_e, f_d)
         table["environment"].update(
             stiffness_times_s=[0.0, 2.0], stiffness_N_per_m=[k_e, k_e * factor]
         )
 
         def judge_jump(tr: ForceTrace) -> list[Target]:
-            return [_back_under(tr, 2.0)]
+            return _back_under(tr, 2.0)
 
-        cases.append(
-            Case("jump above the limit", f"x{factor:g} at k_e {k_e:g}, F_d 10", table, judge_jump)
-        )
+        name = f"x{factor:g} at k_e {k_e:g}, F_d {f_d:g}"
+        cases.append(Case("jump above the limit", name, table, judge_jump))
     return cases
 
 

@@ -13,6 +13,7 @@ from typing import NamedTuple
 import numpy as np
 
 from force_control import ForceTrace, compute_force_error_statistics
+from force_control.pneumatic_plant import GRAVITY_M_S2
 from planner import SEGMENTS, ToolPath, Trajectory
 from process._figuring_run import local_uv
 from process.job import Job
@@ -34,7 +35,6 @@ __all__ = [
     "real_deviation",
 ]
 
-GRAVITY_M_S2 = 9.81
 OUT_OF_REACH_M = 1.0
 """y_e where the tool axis misses the real surface: out of the piston's reach [m]."""
 
