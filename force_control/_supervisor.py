@@ -44,6 +44,15 @@ pressed on the surface would throw the piston deeper (30 um at 10 N on the nonli
 cylinder, whose exhaust cannot pull it back), and a surface back where it was meets the
 piston wherever it went, 9 N above the setpoint at 3e5 N/m.
 
+A first contact whose secant at the onset is at least M (IMPACT_SHAPE_RATIO w)^2 (w the
+setpoint shaping's bandwidth) is an impact, loaded under the cap: until the shaped setpoint
+(restarted from the force met) is within LOAD_DONE_N of the one asked for, F_cap is the shaped
+setpoint while the measured force is above it, and the capped reference is put back to the
+piston. The nonlinear cylinder meets the surface with the pressure force that moved it
+against its Coulomb friction (0.92 N at 1.2 mm/s, which the observer, without friction,
+reads as 0.1 N), and the inner loop's acceleration feedback fills against the impact's
+deceleration: F_d = 2 N on 3e5 N/m peaked at 2.57 N 21 ms after the contact (2.00 N with it).
+
 The approach speed is chosen so that an impact on the stiffest surface of the range stays
 within a margin of the setpoint: a mass M at speed v on a spring k peaks at v sqrt(k M).
 """
@@ -92,7 +101,8 @@ P_TRACK_Q_K = 30  # its stiffness's drift per sample, relative, as a variance
 P_TRACK_Q_C = 31  # its surface term's drift per sample [N^2]
 P_TRACK_U_MIN = 32  # the piston's own motion it learns k from: a step off the mean [m]
 P_TRACK_U_ALPHA = 33  # that mean's low-pass coefficient per sample
-N_PARAMS = 34
+P_LOAD_K = 34  # a first contact met at least this stiff is loaded under the cap (0: never) [N/m]
+N_PARAMS = 35
 
 TOUCH_TIME_S = 0.05
 """Time constant of the mean force out of contact; it counts from twice this after the loss."""
@@ -123,7 +133,8 @@ S_T_P_KK = 22
 S_T_P_KC = 23
 S_T_P_CC = 24
 S_T_U = 25  # the piston's mean step per sample [m]
-N_STATE = 26
+S_LOADING = 26  # 1 while a first contact loads the shaped setpoint
+N_STATE = 27
 
 LIFT_OFF_SHARE = 2.0
 """A contact that ends from a force of at least this times the contact threshold (to under half
@@ -172,6 +183,16 @@ and taken as white the filter claimed k within 4 % while it scattered by 30 %.""
 TRACK_NOISE_FLOOR_N = 0.01
 """The tracker assumes at least this force noise [N] (rms), for noise-free runs."""
 
+LOAD_DONE_N = 0.1
+"""A first contact is loaded under the cap until the shaped setpoint is within this [N] of
+the setpoint asked for (or the contact is lost for longer than TOUCH_TIME_S)."""
+IMPACT_SHAPE_RATIO = 6.0
+"""A first contact is an impact, loaded under the cap, when the contact's natural frequency
+sqrt(k_s / M) (k_s the secant at the onset) is at least this times the setpoint shaping's
+bandwidth: 5.4e4 N/m at 25 rad/s and 2.4 kg. The impact is then over before the shaped
+setpoint has moved; on softer surfaces the pressure force must lead the force to move the
+piston in, and the cap held it back (500 N/m, F_d 10 N: settled in 1.16 s, 0.94 s without)."""
+
 EXTRAPOLATE_N = 2.0
 """A contact lost while the force fell by more than this in its last sample (a surface that
 jumped stiffer throws the piston off) is held where the last two samples put a force of the
@@ -189,11 +210,14 @@ def build_supervisor_parameters(
     start_stiffness_N_per_m: float,
     sensor_lag: float = 1.0,
     force_noise_rms_N: float = 0.0,
+    setpoint_bandwidth_rad_s: float = 0.0,
 ) -> np.ndarray:
     """The parameter vector of the supervisor's kernels (`model`: the cylinder designed on).
 
     `sensor_lag` is the sensor's lag as a first-order coefficient per sample (1: none), and
     `force_noise_rms_N` its noise [N]: the stiffness tracker lags the piston position alike.
+    `setpoint_bandwidth_rad_s` is the bandwidth w of the setpoint's shaping, restarted at a
+    contact from the force met (0: not restarted; no first contact is loaded under the cap).
     """
     sup = supervisor
     p = np.zeros(N_PARAMS)
@@ -231,6 +255,7 @@ def build_supervisor_parameters(
     p[P_TRACK_Q_C] = p[P_TRACK_NOISE] * dt_s / TRACK_SURFACE_TIME_S
     p[P_TRACK_U_MIN] = TRACK_MOTION_M_S * dt_s
     p[P_TRACK_U_ALPHA] = -np.expm1(-dt_s / TRACK_SURFACE_TIME_S)
+    p[P_LOAD_K] = model.mass_kg * (IMPACT_SHAPE_RATIO * setpoint_bandwidth_rad_s) ** 2
     return p
 
 
@@ -328,6 +353,8 @@ def observe_contact(p: np.ndarray, s: np.ndarray, f: float, y: float) -> bool:
             # The first contact was pressed into from where no force was measured: the
             # secant over that approach (too stiff by the noise's share of f, the safe side).
             s[S_K_SECANT] = min(max(f / (y - s[S_Y_FREE]), p[P_K_LOW]), p[P_K_HIGH])
+        if s[S_EVER] < 0.5 and p[P_LOAD_K] > 0.0 and s[S_K_SECANT] >= p[P_LOAD_K]:
+            s[S_LOADING] = 1.0  # an impact: see supervise_valve
     elif not contact and s[S_EVER] < 0.5:
         if f <= 0.0:
             s[S_Y_FREE] = y
@@ -419,6 +446,8 @@ def supervise_reference(
     contact = s[S_CONTACT] > 0.5
     previous = s[S_Y_R]
     s[S_HOLDING] = 0.0
+    if f_d >= f_set - LOAD_DONE_N or (not contact and s[S_T_LOST] > TOUCH_TIME_S):
+        s[S_LOADING] = 0.0  # loaded, or lost (a bounce on the first impact is not a loss)
     if f_d <= p[P_CONTACT_N]:
         # Do not press: never deeper than before nor than the piston (so the reference holds
         # against any drift), and leave the surface if touching; before the first contact,
@@ -462,8 +491,10 @@ def supervise_reference(
         step = p[P_CONTACT_SPEED] * p[P_DT]
         y_r = min(max(y_r, previous - 4.0 * step), max(previous, y) + step)
     if s[S_CAPPED] > 0.5:
-        # At the force cap the law's reference must not run ahead (it would wind up).
-        y_r = min(y_r, max(y, previous))
+        # At the force cap the law's reference must not run ahead (it would wind up); while
+        # loading an impact it goes back to the piston: a bounce on the approach left it 7 um
+        # ahead, and it filled once the cap let go (linear, 3e5 N/m, F_d 2 N: 2.85 N).
+        y_r = min(y_r, y if s[S_LOADING] > 0.5 else max(y, previous))
     y_r = min(max(y_r, p[P_Y_MIN]), p[P_Y_MAX])
     s[S_Y_R] = y_r
     return y_r
@@ -497,8 +528,13 @@ def supervise_valve(
     piston at or beyond the hold the valve does not fill: a fill can only push it deeper, and
     on the real cylinder the exhaust cannot pull it back (noise-driven fills crept it a
     further 10-17 um over a 2-10 s hold, 3-5 N at 3e5 N/m).
+
+    While a first contact on a stiff surface loads (S_LOADING, module docstring) and the
+    measured force is above f_d, F_cap is f_d itself: the impact is not filled on.
     """
     cap = min(p[P_F_CAP], f_d + p[P_MARGIN])
+    if s[S_LOADING] > 0.5 and f > f_d:
+        cap = min(cap, f_d)
     bound = (p[P_CHAMBER] * v_hat + p[P_LAMBDA] * (cap - f_p_hat)) / p[P_GAIN]
     s[S_CAPPED] = 1.0 if u > bound else 0.0
     if s[S_HOLDING] > 0.5:

@@ -248,6 +248,7 @@ class ControllerConfig:
             start_stiffness_N_per_m=imp.reference_stiffness_N_per_m,
             sensor_lag=front[law.P_LAG],
             force_noise_rms_N=self.sensor.noise_rms_N,
+            setpoint_bandwidth_rad_s=self.setpoint_bandwidth_rad_s if adaptive is not None else 0.0,
         )
         if supervisor[P_SUP_APPROACH] == 0.0:
             supervisor[P_SUP_APPROACH] = 1e3  # no limit: the law drives the approach
