@@ -25,6 +25,12 @@ chamber pressure (Eq. 3: the exhaust to the atmosphere at 10 N is 0.3 times the 
 at 2 N 0.13) and on the chamber volume. The command is scaled by g / g(U, P_a, y), P_a from
 the observer's pressure force, so that the design's g holds both ways; the factor is at most
 `MAX_VALVE_FACTOR` (near the atmosphere the exhaust has nothing left to give).
+
+Quiet observer: while the setpoint is below `P_QUIET_FORCE` (a few times the sensor's noise,
+where that noise is a large share of the 5 % a hold may overshoot) on a contact measured at
+least `P_QUIET_STIFFNESS` stiff (where the loop passes most of it) the correction uses a second
+gain (`P_KO_QUIET`), designed for a slower contact-force drift: it trusts each force reading
+less, so less of the sensor's noise reaches the pressure (`ControllerConfig.build_observer`).
 """
 
 from __future__ import annotations
@@ -57,7 +63,10 @@ P_CRITICAL = 42  # critical pressure ratio
 P_CHOKED = 43  # flow function, choked (per unit area, upstream pressure, sqrt(R T))
 P_SUBSONIC = 44  # its subsonic coefficient
 P_FILL_REFERENCE = 45  # fill flow per unit area / volume at the operating point
-N_PARAMS = 46
+P_KO_QUIET = 46  # the quiet observer's Kalman gain (4x2), used while the setpoint is low
+P_QUIET_FORCE = 54  # ... below this [N] (0: never)
+P_QUIET_STIFFNESS = 55  # ... on a contact measured at least this stiff [N/m]
+N_PARAMS = 56
 
 MAX_VALVE_FACTOR = 20.0
 """The valve compensation scales a command by at most this (near the atmosphere the exhaust
@@ -85,8 +94,16 @@ def build_inner_loop_parameters(
     observer_gain: np.ndarray,
     stroke_m: float,
     valve_flow: ValveFlow | None = None,
+    quiet_gain: np.ndarray | None = None,
+    quiet_force_N: float = 0.0,
+    quiet_stiffness_N_per_m: float = 0.0,
 ) -> np.ndarray:
-    """The parameter vector of `inner_loop_step` (see the module docstring for the gains)."""
+    """The parameter vector of `inner_loop_step` (see the module docstring for the gains).
+
+    `quiet_gain` (4x2; None: `observer_gain`) is the observer's gain while the setpoint is
+    below `quiet_force_N` [N] on a contact at least `quiet_stiffness_N_per_m` [N/m] stiff
+    (module docstring).
+    """
     m, f, c, g, p = (
         mass_kg,
         damping_N_s_per_m,
@@ -104,6 +121,10 @@ def build_inner_loop_parameters(
     out[P_BO : P_BO + 4] = observer_b.ravel()
     out[P_KO : P_KO + 8] = observer_gain.ravel()
     out[P_STROKE] = stroke_m
+    quiet = observer_gain if quiet_gain is None else quiet_gain
+    out[P_KO_QUIET : P_KO_QUIET + 8] = quiet.ravel()
+    out[P_QUIET_FORCE] = quiet_force_N
+    out[P_QUIET_STIFFNESS] = quiet_stiffness_N_per_m
     if valve_flow is not None:
         v, k = valve_flow, valve_flow.heat_capacity_ratio
         out[P_COMPENSATE] = 1.0
@@ -174,8 +195,25 @@ def valve_command(p: np.ndarray, s: np.ndarray, u: float, y: float) -> tuple[flo
 
 
 @njit(inline=True)
-def observer_correct(p: np.ndarray, s: np.ndarray, y: float, f: float, free: bool) -> None:
+def is_quiet(p: np.ndarray, f_d: float, contact: bool, k_s: float) -> bool:
+    """Whether the observer corrects with its quiet gain (module docstring).
+
+    Args:
+        p: The inner loop's parameters.
+        f_d: The setpoint, not shaped [N].
+        contact: The supervisor's contact flag.
+        k_s: The supervisor's measured secant stiffness [N/m].
+    """
+    return contact and f_d < p[P_QUIET_FORCE] and k_s >= p[P_QUIET_STIFFNESS]
+
+
+@njit(inline=True)
+def observer_correct(
+    p: np.ndarray, s: np.ndarray, y: float, f: float, free: bool, quiet: bool
+) -> None:
     """Correct the predicted state with this sample's position y [m] and force f [N].
+
+    `quiet`: with the quiet observer's gain (`is_quiet`).
 
     `free`: the contact force is known to be the measured one (the supervisor holds after a
     lift-off: no surface under the pad). The estimate takes it before the correction, so that
@@ -184,7 +222,7 @@ def observer_correct(p: np.ndarray, s: np.ndarray, y: float, f: float, free: boo
     """
     r_y = y - s[S_X1]
     r_f = 0.0 if free else f - s[S_X4]
-    k = P_KO
+    k = P_KO_QUIET if quiet else P_KO
     for i in range(4):
         s[S_X1 + i] += p[k + 2 * i] * r_y + p[k + 2 * i + 1] * r_f
     if free:

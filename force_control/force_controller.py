@@ -7,6 +7,7 @@ inside the simulation kernel, so what is simulated is what a port to the machine
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, field
 
@@ -27,6 +28,7 @@ from force_control._inner_loop import (
     P_K_P,
     P_K_V,
     P_KO,
+    P_KO_QUIET,
     build_inner_loop_parameters,
     reset_inner_loop,
 )
@@ -70,6 +72,20 @@ FORCE_NOISE_CEILING_N = 0.3
 for 0.4 / 0.5 / 1 N the inner loop is unstable from 7.4e5 / 5.8e5 / 4.3e5 N/m at 1 kHz (the
 filter trusts the position so much that the stiff contact's mode is left undamped; review of
 session 7); up to 0.3 N it is stable to 1e7 N/m."""
+QUIET_SETPOINT_PER_NOISE = 50.0
+"""The quiet observer (`_inner_loop`) runs while the setpoint is below this times the sensor's
+stated noise (0.1 N: 5 N; a noise-free sensor: never)."""
+QUIET_STIFFNESS_N_PER_M = 5.0e4
+"""... on a contact whose measured secant is at least this stiff: at 3e4 N/m 8 % of the noise
+reaches the contact force with the other gain, and the quiet one changed the friction's hunting
+on the nonlinear cylinder (2 N hold, k0 200: overshoot 4.3 -> 5.5 %)."""
+QUIET_DRIFT_PER_FORCE_NOISE_PER_SQRT_S = 10.0
+"""The quiet observer's contact-force drift: this times the force noise it is designed for, per
+sqrt(s) (1 N/sqrt(s) at 0.1 N, the default drift 3). 0.1 N of noise at 3e5 N/m: 23 % of it
+reaches the contact force, 46 % with the default's gain (linearised inner loop); the 2 N holds'
+overshoot 5.7-5.9 -> 2.9-3.1 % at 1e5 N/m, 11-18 -> 4.3-6.2 % at 3e5 N/m. Lower is unstable
+(8: at 9e5 N/m, 1 kHz); at 10 N and above the slower estimate costs the stiff contact's damping
+(overshoot 2-4 -> 6-9 % at 3e5 N/m behind a 20-30 Hz sensor filter): hence the setpoint's bound."""
 OBSERVER_OUTPUT = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
 """C of the observer's measurements (y, F) on its state (y, y', F_p, F_e)."""
 INNER_LOOP_CHECK_FACTOR = 3.0
@@ -129,8 +145,11 @@ class ControllerConfig:
         """Controller period [s]."""
         return 1.0 / self.rate_hz
 
-    def build_observer(self) -> tuple[FloatArray, FloatArray, FloatArray]:
+    def build_observer(self, quiet: bool = False) -> tuple[FloatArray, FloatArray, FloatArray]:
         """The observer of (y, y', F_p, F_e): exact-ZOH A (4x4), B (4) and Kalman gain (4x2).
+
+        `quiet`: the quiet observer's gain (`_inner_loop`), whose contact-force drift is
+        QUIET_DRIFT_PER_FORCE_NOISE_PER_SQRT_S times the force noise, if that is slower.
 
         Model: M y'' = F_p - f y' - F_e, F_p' = g U - c y' - leak F_p, F_e and the model's
         error on F_p random walks (the position loop's drift parameters); measured y (the
@@ -164,6 +183,8 @@ class ControllerConfig:
         sigma_f = min(sigma_f, FORCE_NOISE_CEILING_N)
         q_p = loop.pressure_force_drift_N_per_sqrt_s
         q_e = loop.contact_force_drift_N_per_sqrt_s
+        if quiet:
+            q_e = min(q_e, QUIET_DRIFT_PER_FORCE_NOISE_PER_SQRT_S * sigma_f)
         q = np.diag([0.0, 0.0, q_p**2 * dt, q_e**2 * dt])
         sigma_y = max(self.sensor.position_noise_rms_m, loop.position_noise_rms_m)
         r = np.diag([sigma_y**2, sigma_f**2])
@@ -190,13 +211,15 @@ class ControllerConfig:
             ScenarioError: Naming the stiffness where the loop is unstable and the settings.
         """
         top = INNER_LOOP_CHECK_FACTOR * self.supervisor.max_stiffness_N_per_m
-        for k_e in np.concatenate([[0.0], np.geomspace(100.0, max(top, 200.0), 40)]):
-            a, _ = inner_loop_in_contact(self, inner, float(k_e))
+        stiffnesses = np.concatenate([[0.0], np.geomspace(100.0, max(top, 200.0), 40)])
+        for quiet, k_e in itertools.product((False, True), stiffnesses):
+            a, _ = inner_loop_in_contact(self, inner, float(k_e), quiet)
             radius = float(np.max(np.abs(np.linalg.eigvals(a))))
             if radius >= 1.0:
                 loop = self.position_loop
                 raise ScenarioError(
-                    f"controller.position_loop: the inner loop is unstable on a contact of "
+                    f"controller.position_loop: the inner loop{' (quiet)' if quiet else ''} is "
+                    f"unstable on a contact of "
                     f"{k_e:.3g} N/m (in [0, {top:.3g}] N/m, {INNER_LOOP_CHECK_FACTOR:g} times "
                     f"supervisor.max_stiffness_N_per_m; spectral radius {radius:.4f}) with "
                     f"pole_rad_s = {loop.pole_rad_s:g} rad/s, position_noise_rms_m = "
@@ -252,6 +275,8 @@ class ControllerConfig:
         if supervisor[P_SUP_APPROACH] == 0.0:
             supervisor[P_SUP_APPROACH] = 1e3  # no limit: the law drives the approach
         ad, bd, gain = self.build_observer()
+        quiet_force = QUIET_SETPOINT_PER_NOISE * self.sensor.noise_rms_N
+        quiet_gain = self.build_observer(quiet=True)[2] if quiet_force > 0.0 else gain
         inner = build_inner_loop_parameters(
             mass_kg=model.mass_kg,
             damping_N_s_per_m=model.damping_N_s_per_m,
@@ -265,6 +290,9 @@ class ControllerConfig:
             observer_gain=gain,
             stroke_m=self.stroke_m,
             valve_flow=model.valve_flow,
+            quiet_gain=quiet_gain,
+            quiet_force_N=quiet_force,
+            quiet_stiffness_N_per_m=QUIET_STIFFNESS_N_PER_M,
         )
         vectors = (front, impedance, estimator, supervisor, inner)
         if not all(np.all(np.isfinite(v)) for v in vectors):
@@ -274,21 +302,22 @@ class ControllerConfig:
 
 
 def inner_loop_in_contact(
-    config: ControllerConfig, inner: FloatArray, k_e: float
+    config: ControllerConfig, inner: FloatArray, k_e: float, quiet: bool = False
 ) -> tuple[FloatArray, FloatArray]:
     """The inner loop (law frozen, y_r = 0) against a spring k_e [N/m], linearised, per sample.
 
     State (plant y, y', F_p; the observer's prediction, 4); returns (A, B), B the input of the
     force sensor's noise [N]. The sample as `_control_law` runs it: correct with (y, F),
     command from the corrected estimate, predict with that command (no valve compensation,
-    no end stops, no sensor low-pass or hold).
+    no end stops, no sensor low-pass or hold); `quiet`: with the quiet observer's gain.
     """
     model, dt = config.model, config.dt_s
     m, f = model.mass_kg, model.damping_N_s_per_m
     k_a, k_v, k_p = inner[P_K_A], inner[P_K_V], inner[P_K_P]
     a4 = inner[P_AO : P_AO + 16].reshape(4, 4)
     b4 = inner[P_BO : P_BO + 4]
-    gain = inner[P_KO : P_KO + 8].reshape(4, 2)
+    start = P_KO_QUIET if quiet else P_KO
+    gain = inner[start : start + 8].reshape(4, 2)
     c = OBSERVER_OUTPUT
     ad, bd = model.discretize(dt, k_e)
     z_x = np.zeros((2, 3))

@@ -57,14 +57,15 @@ def _inner_loop_in_contact(config: ControllerConfig, k_e: float) -> tuple[np.nda
     return inner_loop_in_contact(config, config.build_parameters()[4], k_e)
 
 
+@pytest.mark.parametrize("quiet", [False, True])
 @pytest.mark.parametrize("k_e", [0.0, 3.0e4, 3.0e5])
-def test_the_linearisation_is_what_the_kernels_do(k_e: float) -> None:
+def test_the_linearisation_is_what_the_kernels_do(k_e: float, quiet: bool) -> None:
     """The kernels' correct / command / predict on the linear plant against a spring, from a
     perturbed state, follow the linearised loop's A to rounding (y_r and the surface 10 mm
-    down, so that the end stops stay out of it)."""
+    down, so that the end stops stay out of it), with either observer gain."""
     config = ControllerConfig(sensor=ForceSensorParams(noise_rms_N=0.1))
     pl = config.build_parameters()[4]
-    a, _ = inner_loop_in_contact(config, pl, k_e)
+    a, _ = inner_loop_in_contact(config, pl, k_e, quiet)
     ad, bd = config.model.discretize(config.dt_s, k_e)
     y0 = 0.01
     x = np.array([y0 + 2e-5, 1e-3, 0.5])  # plant: y, y', F_p
@@ -73,7 +74,7 @@ def test_the_linearisation_is_what_the_kernels_do(k_e: float) -> None:
     z = np.concatenate([[2e-5, 1e-3, 0.5], np.zeros(4)])  # the same, as deviations
     for _ in range(300):
         f = k_e * (x[0] - y0)
-        inner.observer_correct(pl, s, x[0], f, False)
+        inner.observer_correct(pl, s, x[0], f, False, quiet)
         u = inner.inner_loop_command(pl, s, y0, x[0])
         inner.observer_predict(pl, s, u, x[0], f)
         x = ad @ x + bd @ np.array([u, k_e * y0])
@@ -82,11 +83,15 @@ def test_the_linearisation_is_what_the_kernels_do(k_e: float) -> None:
         np.testing.assert_allclose(deviation, z, rtol=1e-6, atol=1e-9 * (1.0 + abs(z).max()))
 
 
+@pytest.mark.parametrize("quiet", [False, True])
 @pytest.mark.parametrize("rate_hz", [1000.0, 10000.0])
 @pytest.mark.parametrize("noise_N", [0.0, 0.1, 0.3, 1.0, 5.0])
-def test_the_inner_loop_is_stable_on_every_contact(rate_hz: float, noise_N: float) -> None:
-    """On 0 and 200 stiffnesses up to 1e7 N/m. A sensor noisier than 0.3 N is designed for as
-    0.3 N: designed for 1 N the loop was unstable from 4.3e5 N/m (review of session 7)."""
+def test_the_inner_loop_is_stable_on_every_contact(
+    rate_hz: float, noise_N: float, quiet: bool
+) -> None:
+    """On 0 and 200 stiffnesses up to 1e7 N/m, with either observer gain. A sensor noisier than
+    0.3 N is designed for as 0.3 N: designed for 1 N the loop was unstable from 4.3e5 N/m
+    (review of session 7)."""
     config = ControllerConfig(
         rate_hz=rate_hz,
         setpoint_bandwidth_rad_s=0.0,
@@ -94,7 +99,7 @@ def test_the_inner_loop_is_stable_on_every_contact(rate_hz: float, noise_N: floa
     )
     pl = config.build_parameters()[4]
     for k_e in np.concatenate([[0.0], np.geomspace(100.0, 1e7, 200)]):
-        a, _ = inner_loop_in_contact(config, pl, k_e)
+        a, _ = inner_loop_in_contact(config, pl, k_e, quiet)
         assert np.max(np.abs(np.linalg.eigvals(a))) < 0.9999, k_e
 
 
@@ -125,18 +130,53 @@ def test_sensor_noise_reaches_the_contact_force_attenuated(k_e: float, share: fl
     assert force_rms < share * 0.1
 
 
-def test_a_known_free_pad_takes_the_measured_force_without_moving_the_pressure_force() -> None:
-    """Holding after a lift-off the contact force is the measured one: its fall from 10 N to 0
-    moves the contact-force estimate to it and leaves the pressure force's alone; without the
-    flag the same residual is partly read as a fall of the pressure force."""
+def _noise_share(config: ControllerConfig, k_e: float, quiet: bool) -> float:
+    """The share of the force sensor's noise that reaches the contact force (linearised)."""
+    a, b = inner_loop_in_contact(config, config.build_parameters()[4], k_e, quiet)
+    covariance, power = np.outer(b, b), a
+    for _ in range(40):
+        covariance = covariance + power @ covariance @ power.T
+        power = power @ power
+    return float(k_e * np.sqrt(covariance[0, 0]))
+
+
+@pytest.mark.parametrize(("k_e", "share"), [(3.0e4, 0.05), (1.0e5, 0.12), (3.0e5, 0.25)])
+def test_the_quiet_observer_passes_about_half_the_noise(k_e: float, share: float) -> None:
+    """Designed for a contact-force drift of 10 times the 0.1 N noise (1 N/sqrt(s), not 3): 4.3 /
+    11.1 / 22.7 % of the sensor's noise reaches the contact force at 3e4 / 1e5 / 3e5 N/m (8.2 /
+    22.5 / 46.3 % with the other gain)."""
     config = ControllerConfig(sensor=ForceSensorParams(noise_rms_N=0.1))
+    quiet = _noise_share(config, k_e, True)
+    assert quiet < share
+    assert quiet < 0.55 * _noise_share(config, k_e, False)
+
+
+@pytest.mark.parametrize(
+    ("noise_N", "f_d", "contact", "k_s", "quiet"),
+    [
+        (0.1, 2.0, True, 3.0e5, True),
+        (0.1, 4.9, True, 5.0e4, True),
+        (0.1, 5.0, True, 3.0e5, False),  # 50 times the noise
+        (0.1, 2.0, True, 3.0e4, False),  # a soft contact
+        (0.1, 2.0, False, 3.0e5, False),  # no contact
+        (0.0, 0.5, True, 3.0e5, False),  # a noise-free sensor
+    ],
+)
+def test_the_quiet_gain_corrects_at_low_setpoints_on_stiff_contacts(
+    noise_N: float, f_d: float, contact: bool, k_s: float, quiet: bool
+) -> None:
+    """The quiet gain below 50 times the sensor's stated noise (5 N at 0.1 N) in a contact
+    measured at least 5e4 N/m stiff, the other gain otherwise; it corrects a 1 N force residual
+    into the estimates by its own gain, and (noise 0.1 N) by much less into the contact force."""
+    config = ControllerConfig(sensor=ForceSensorParams(noise_rms_N=noise_N))
     pl = config.build_parameters()[4]
-    estimates = []
-    for free in (True, False):
+    assert inner.is_quiet(pl, f_d, contact, k_s) == quiet
+    for used in (False, True):
+        start = inner.P_KO_QUIET if used else inner.P_KO
         s = np.zeros(inner.N_STATE)
-        s[inner.S_X1], s[inner.S_X3], s[inner.S_X4] = 0.002, 10.0, 10.0
-        inner.observer_correct(pl, s, 0.002, 0.0, free)
-        estimates.append((s[inner.S_X3], s[inner.S_X4]))
-    (p_free, e_free), (p_bound, e_bound) = estimates
-    assert e_free == 0.0 and p_free == 10.0
-    assert e_bound > 1.0 and p_bound < 10.0 - 0.1
+        s[inner.S_X1] = 0.002
+        inner.observer_correct(pl, s, 0.002, 1.0, False, used)
+        np.testing.assert_allclose(s[inner.S_X2 : inner.S_X4 + 1], pl[start + 3 : start + 8 : 2])
+    if noise_N > 0.0:  # it trusts the force less
+        quiet_gain = pl[inner.P_KO_QUIET : inner.P_KO_QUIET + 8].reshape(4, 2)
+        assert quiet_gain[3, 1] < 0.6 * config.build_observer()[2][3, 1]

@@ -31,21 +31,14 @@ SITUATIONS = sorted({case.situation for case in build_cases()})
 # (situation, case, target) the controller misses, per plant: the worst of SEEDS when written.
 KNOWN_FAILURES: dict[str, dict[tuple[str, str, str], float]] = {
     "stated": {
-        ("hold", "k_e 30000, F_d 2, k0 1e+06", "overshoot [%]"): 5,
-        ("hold", "k_e 100000, F_d 2, k0 200", "overshoot [%]"): 5.89,
-        ("hold", "k_e 100000, F_d 2, k0 100000", "overshoot [%]"): 5.78,
-        ("hold", "k_e 100000, F_d 2, k0 1e+06", "overshoot [%]"): 5.68,
-        ("hold", "k_e 300000, F_d 2, k0 200", "overshoot [%]"): 11.7,
-        ("hold", "k_e 300000, F_d 2, k0 300000", "overshoot [%]"): 11.3,
-        ("hold", "k_e 300000, F_d 2, k0 1e+06", "overshoot [%]"): 11.2,
+        ("hold", "k_e 300000, F_d 2, k0 200", "overshoot [%]"): 5.81,
+        ("hold", "k_e 300000, F_d 2, k0 300000", "overshoot [%]"): 5.68,
+        ("hold", "k_e 300000, F_d 2, k0 1e+06", "overshoot [%]"): 5.65,
         ("sensor", "sample_rate_hz 200, k_e 300000", "overshoot [%]"): 7.15,
         ("sensor", "sample_rate_hz 250, k_e 300000", "overshoot [%]"): 5.14,
     },
     "nonlinear": {
-        ("hold", "k_e 100000, F_d 2, k0 200", "overshoot [%]"): 5.93,
-        ("hold", "k_e 300000, F_d 2, k0 200", "overshoot [%]"): 17.7,
-        ("hold", "k_e 300000, F_d 2, k0 300000", "overshoot [%]"): 17.8,
-        ("hold", "k_e 300000, F_d 2, k0 1e+06", "overshoot [%]"): 17.9,
+        ("hold", "k_e 300000, F_d 2, k0 200", "overshoot [%]"): 6.2,
         ("sensor", "sample_rate_hz 200, k_e 300000", "overshoot [%]"): 8.31,
         ("sensor", "sample_rate_hz 250, k_e 300000", "overshoot [%]"): 6.93,
     },
