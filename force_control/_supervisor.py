@@ -207,11 +207,20 @@ jumped stiffer throws the piston off) is held where the last two samples put a f
 impact margin, not where the piston last was, deep in the stiffer surface."""
 
 THROW_SHARE = 1.5
-"""A piston that goes up faster than this times the reference's fastest retreat (4 times the
-contact speed: 0.3 m/s by default) is pushed by the surface: on a cylinder whose valve flow is
-known the valve then exhausts fully. The chamber the piston compresses on its way up (a pad
-thrown from 22 mm to the top stop: 229 -> 384 kPa) otherwise throws it back onto the surface
-faster than anything can brake it (2000 -> 3e5 N/m at F_d 40: 101 N)."""
+"""The throw speed (`SupervisorParams.throw_speed_m_s`, 0.3 m/s) is at least this times the
+reference's fastest retreat (4 times the contact speed): a piston that goes up faster is pushed
+by the surface, and on a cylinder whose valve flow is known the valve then exhausts fully. The
+chamber the piston compresses on its way up (a pad thrown from 22 mm to the top stop: 229 ->
+384 kPa) otherwise throws it back onto the surface faster than anything can brake it (2000 ->
+3e5 N/m at F_d 40: 101 N)."""
+
+THROW_NOISE_SD = 6.0 * math.sqrt(2.0)
+"""... and at least this times the position noise per sample (the difference of two noisy
+readings: 20 um of noise at 5 kHz fired it 240 times in a hold, review of session 9)."""
+
+THROW_WINDOW_S = 0.05
+"""A throw is told in contact or within this after its loss (the flight to the top stop takes
+about 5 ms), never out of contact (a reset to the wrong position read as one)."""
 
 BRAKE_SHARE = 0.5
 """After a throw the reference comes back to the hold at most at this share of the speed the
@@ -231,6 +240,7 @@ def build_supervisor_parameters(
     sensor_lag: float = 1.0,
     force_noise_rms_N: float = 0.0,
     setpoint_bandwidth_rad_s: float = 0.0,
+    position_noise_rms_m: float = 0.0,
 ) -> np.ndarray:
     """The parameter vector of the supervisor's kernels (`model`: the cylinder designed on).
 
@@ -238,6 +248,7 @@ def build_supervisor_parameters(
     `force_noise_rms_N` its noise [N]: the stiffness tracker lags the piston position alike.
     `setpoint_bandwidth_rad_s` is the bandwidth w of the setpoint's shaping, restarted at a
     contact from the force met (0: not restarted; no first contact is loaded under the cap).
+    `position_noise_rms_m` is the piston position's noise designed for [m] (THROW_NOISE_SD).
     """
     sup = supervisor
     p = np.zeros(N_PARAMS)
@@ -277,7 +288,9 @@ def build_supervisor_parameters(
     p[P_TRACK_U_ALPHA] = -np.expm1(-dt_s / TRACK_SURFACE_TIME_S)
     p[P_BRAKE_RATE] = model.damping_N_s_per_m / model.mass_kg
     if model.valve_flow is not None:  # the real cylinder: its exhaust cannot pull
-        p[P_THROW_SPEED] = THROW_SHARE * 4.0 * sup.contact_speed_m_s
+        retreat = THROW_SHARE * 4.0 * sup.contact_speed_m_s
+        noise = THROW_NOISE_SD * position_noise_rms_m / dt_s
+        p[P_THROW_SPEED] = max(sup.throw_speed_m_s, retreat, noise)
     p[P_LOAD_K] = model.mass_kg * (IMPACT_SHAPE_RATIO * setpoint_bandwidth_rad_s) ** 2
     return p
 
@@ -567,8 +580,8 @@ def supervise_valve(
     further 10-17 um over a 2-10 s hold, 3-5 N at 3e5 N/m).
 
     On a cylinder whose valve flow is known, a piston measured going up faster than
-    `P_THROW_SPEED` (pushed by a surface that jumped stiffer) gets the full exhaust
-    (THROW_SHARE), whatever the law asks.
+    `P_THROW_SPEED` in contact or within THROW_WINDOW_S of it (pushed by a surface that jumped
+    stiffer) gets the full exhaust (THROW_SHARE), whatever the law asks.
 
     While a first contact on a stiff surface loads (S_LOADING, module docstring) and the
     measured force is above f_d, F_cap is f_d itself: the impact is not filled on.
@@ -585,7 +598,8 @@ def supervise_valve(
             bound = min(bound, vent / p[P_GAIN])
         if y >= s[S_Y_R]:
             bound = min(bound, 0.0)
-    thrown = y - s[S_Y_PREV] < -p[P_THROW_SPEED] * p[P_DT]
+    near = s[S_CONTACT] > 0.5 or 0.0 <= s[S_T_LOST] < THROW_WINDOW_S
+    thrown = near and y - s[S_Y_PREV] < -p[P_THROW_SPEED] * p[P_DT]
     s[S_Y_PREV] = y
     if p[P_THROW_SPEED] > 0.0 and thrown:
         return -math.inf  # full exhaust (the valve's command clips it to its range)

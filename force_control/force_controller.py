@@ -29,6 +29,7 @@ from force_control._inner_loop import (
     P_K_V,
     P_KO,
     P_KO_QUIET,
+    P_QUIET_FORCE,
     build_inner_loop_parameters,
     reset_inner_loop,
 )
@@ -206,6 +207,9 @@ class ControllerConfig:
         INNER_LOOP_CHECK_FACTOR times the supervisor's largest: the observer's model has no
         contact stiffness, so its stability on a stiff contact is not given by the design.
         (Necessary, not sufficient: the sensor's low-pass and sample-and-hold are not in it.)
+        Where the quiet gain is unstable and the other is not, the quiet gain is switched off
+        (`P_QUIET_FORCE` = 0): settings that were accepted without it stay accepted (a
+        1e6 N/m range at 500 Hz was refused for the quiet gain, review of session 9).
 
         Raises:
             ScenarioError: Naming the stiffness where the loop is unstable and the settings.
@@ -213,12 +217,17 @@ class ControllerConfig:
         top = INNER_LOOP_CHECK_FACTOR * self.supervisor.max_stiffness_N_per_m
         stiffnesses = np.concatenate([[0.0], np.geomspace(100.0, max(top, 200.0), 40)])
         for quiet, k_e in itertools.product((False, True), stiffnesses):
+            if quiet and inner[P_QUIET_FORCE] <= 0.0:
+                break
             a, _ = inner_loop_in_contact(self, inner, float(k_e), quiet)
             radius = float(np.max(np.abs(np.linalg.eigvals(a))))
+            if radius >= 1.0 and quiet:
+                inner[P_QUIET_FORCE] = 0.0  # never quiet
+                break
             if radius >= 1.0:
                 loop = self.position_loop
                 raise ScenarioError(
-                    f"controller.position_loop: the inner loop{' (quiet)' if quiet else ''} is "
+                    "controller.position_loop: the inner loop is "
                     f"unstable on a contact of "
                     f"{k_e:.3g} N/m (in [0, {top:.3g}] N/m, {INNER_LOOP_CHECK_FACTOR:g} times "
                     f"supervisor.max_stiffness_N_per_m; spectral radius {radius:.4f}) with "
@@ -272,6 +281,7 @@ class ControllerConfig:
             sensor_lag=front[law.P_LAG],
             force_noise_rms_N=self.sensor.noise_rms_N,
             setpoint_bandwidth_rad_s=self.setpoint_bandwidth_rad_s if adaptive is not None else 0.0,
+            position_noise_rms_m=max(self.sensor.position_noise_rms_m, loop.position_noise_rms_m),
         )
         if supervisor[P_SUP_APPROACH] == 0.0:
             supervisor[P_SUP_APPROACH] = 1e3  # no limit: the law drives the approach

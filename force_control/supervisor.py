@@ -59,6 +59,12 @@ class SupervisorParams:
         them as a ramp, not as a step) [m/s].
     back_off_m: With F_d = 0 ("do not press") the reference stays this far above the piston
         while the pad touches [m].
+    throw_speed_m_s: On a cylinder whose valve flow is known (the nonlinear one), a piston
+        measured going up faster than this, in contact or within 50 ms of it, is thrown off by
+        a surface that jumped stiffer, and the valve exhausts fully: the chamber the piston
+        compresses on its way up would throw it back. At least 1.5 times the reference's
+        fastest retreat (4 `contact_speed_m_s`) and 6 sqrt(2) times the position noise per
+        sample, so that neither fires it [m/s].
     """
 
     approach_speed_m_s: float | None = param(None, "m/s", ge=0.0, le=1.0)
@@ -76,6 +82,7 @@ class SupervisorParams:
     back_off_m: float = param(0.5e-3, "m", gt=0.0, le=0.1)
     contact_speed_m_s: float = param(0.05, "m/s", gt=0.0, le=10.0)
     touch_N: float = param(0.15, "N", gt=0.0, le=1e3)
+    throw_speed_m_s: float = param(0.3, "m/s", gt=0.0, le=100.0)
 
     def __post_init__(self) -> None:
         check_fields(self, ScenarioError)

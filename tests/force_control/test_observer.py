@@ -20,6 +20,7 @@ from force_control.force_controller import (
 )
 from force_control.force_sensor import ForceSensorParams
 from force_control.position_loop import PositionLoopParams
+from force_control.supervisor import SupervisorParams
 
 C = OBSERVER_OUTPUT
 
@@ -180,3 +181,25 @@ def test_the_quiet_gain_corrects_at_low_setpoints_on_stiff_contacts(
     if noise_N > 0.0:  # it trusts the force less
         quiet_gain = pl[inner.P_KO_QUIET : inner.P_KO_QUIET + 8].reshape(4, 2)
         assert quiet_gain[3, 1] < 0.6 * config.build_observer()[2][3, 1]
+
+
+def test_a_quiet_gain_unstable_in_the_range_is_switched_off_not_refused() -> None:
+    """A 1e6 N/m range at 500 Hz: the default gain is stable, the quiet one is not (it was
+    refused, review of session 9); the controller builds, never quiet."""
+    config = ControllerConfig(
+        rate_hz=500.0,
+        sensor=ForceSensorParams(noise_rms_N=0.1),
+        supervisor=SupervisorParams(max_stiffness_N_per_m=1.0e6),
+    )
+    pl = config.build_parameters()[4]
+    assert pl[inner.P_QUIET_FORCE] == 0.0
+    assert not inner.is_quiet(pl, 1.0, True, 1.0e6)
+    # ... and the quiet gain is unstable there indeed.
+    radius = [
+        float(np.max(np.abs(np.linalg.eigvals(inner_loop_in_contact(config, pl, k, True)[0]))))
+        for k in np.geomspace(100.0, 3.0e6, 40)
+    ]
+    assert max(radius) >= 1.0
+    # At 1 kHz it is kept.
+    config = ControllerConfig(sensor=ForceSensorParams(noise_rms_N=0.1))
+    assert config.build_parameters()[4][inner.P_QUIET_FORCE] == pytest.approx(5.0)

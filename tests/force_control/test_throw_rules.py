@@ -15,7 +15,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from force_control import ControllerConfig, ForceController, NonlinearPlantParams
+from force_control import (
+    ControllerConfig,
+    ForceController,
+    ForceSensorParams,
+    NonlinearPlantParams,
+    SupervisorParams,
+)
 from force_control import _inner_loop as inner
 from force_control import _supervisor as sup
 from force_control.nonlinear_plant import linearize
@@ -126,9 +132,10 @@ def test_on_the_real_cylinder_a_piston_thrown_up_gets_the_full_exhaust() -> None
     controller = _real_cylinder()
     p = controller.parameters[3]
     dt, speed = p[sup.P_DT], p[sup.P_THROW_SPEED]
-    assert speed == pytest.approx(sup.THROW_SHARE * 4.0 * p[sup.P_CONTACT_SPEED])
+    assert speed == pytest.approx(0.3)  # throw_speed_m_s, 1.5 x the fastest retreat
     s = np.zeros(sup.N_STATE)
     sup.reset_supervisor(p, s, 5.0e-3)
+    s[sup.S_CONTACT], s[sup.S_T_LOST] = 1.0, 0.0
     # Up by 1.01 x the threshold in a sample: full exhaust, whatever the law asked.
     y = 5.0e-3 - 1.01 * speed * dt
     assert sup.supervise_valve(p, s, 0.01, 10.0, 0.0, 10.0, 10.0, y) == -np.inf
@@ -143,12 +150,32 @@ def test_on_the_real_cylinder_a_piston_thrown_up_gets_the_full_exhaust() -> None
     s[sup.S_Y_PREV] = 5.0e-3
     y = 5.0e-3 - 0.99 * speed * dt
     assert sup.supervise_valve(p, s, 0.01, 10.0, 0.0, 10.0, 10.0, y) == 0.01
+    # Out of contact (a reset, an approach) nothing is thrown: 50 ms after a loss and before
+    # any contact the law's command stands.
+    for lost in (sup.THROW_WINDOW_S, -1.0):
+        s[sup.S_CONTACT], s[sup.S_T_LOST], s[sup.S_Y_PREV] = 0.0, lost, 5.0e-3
+        assert sup.supervise_valve(p, s, 0.01, 10.0, 0.0, 10.0, 0.0, 4.0e-3) == 0.01
     # The linear model's exhaust would pull the piston (the stated plant): the rule is off.
     p = ForceController(ControllerConfig()).parameters[3]
     assert p[sup.P_THROW_SPEED] == 0.0
     s = np.zeros(sup.N_STATE)
     sup.reset_supervisor(p, s, 5.0e-3)
     assert sup.supervise_valve(p, s, 0.01, 10.0, 0.0, 10.0, 10.0, 4.0e-3) == 0.01
+
+
+def test_the_throw_speed_stays_above_the_retreat_and_the_position_noise() -> None:
+    params = NonlinearPlantParams()
+    model = linearize(params, params.operating_position_m, params.operating_pressure_Pa())
+    # A fast contact speed (the reference retreats at 4 x 0.2 m/s): 1.5 x that.
+    config = ControllerConfig(model=model, supervisor=SupervisorParams(contact_speed_m_s=0.2))
+    assert config.build_parameters()[3][sup.P_THROW_SPEED] == pytest.approx(1.2)
+    # 20 um of position noise at 5 kHz: a difference of two readings has 28 um rms per
+    # 0.2 ms; 6 of those is 0.85 m/s (with 0.3 m/s the noise fired it 240 times in a hold).
+    sensor = ForceSensorParams(position_noise_rms_m=20e-6)
+    config = ControllerConfig(model=model, rate_hz=5000.0, sensor=sensor)
+    expected = sup.THROW_NOISE_SD * 20e-6 * 5000.0
+    assert config.build_parameters()[3][sup.P_THROW_SPEED] == pytest.approx(expected)
+    assert expected == pytest.approx(0.849, abs=1e-3)
 
 
 def test_the_observers_pressure_force_never_falls_under_the_atmospheres() -> None:
