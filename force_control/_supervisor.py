@@ -598,9 +598,9 @@ def supervise_valve(
             bound = min(bound, vent / p[P_GAIN])
         if y >= s[S_Y_R]:
             bound = min(bound, 0.0)
-    near = s[S_CONTACT] > 0.5 or 0.0 <= s[S_T_LOST] < THROW_WINDOW_S
-    thrown = near and y - s[S_Y_PREV] < -p[P_THROW_SPEED] * p[P_DT]
+    up = s[S_Y_PREV] - y  # the piston's rise over the sample [m]
     s[S_Y_PREV] = y
-    if p[P_THROW_SPEED] > 0.0 and thrown:
-        return -math.inf  # full exhaust (the valve's command clips it to its range)
+    near = s[S_CONTACT] > 0.5 or 0.0 <= s[S_T_LOST] < THROW_WINDOW_S
+    if p[P_THROW_SPEED] > 0.0 and near and up > p[P_THROW_SPEED] * p[P_DT]:
+        return -math.inf  # thrown: full exhaust (the valve's command clips it to its range)
     return min(u, bound)

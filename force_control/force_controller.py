@@ -7,7 +7,6 @@ inside the simulation kernel, so what is simulated is what a port to the machine
 
 from __future__ import annotations
 
-import itertools
 import math
 from dataclasses import dataclass, field
 
@@ -216,26 +215,31 @@ class ControllerConfig:
         """
         top = INNER_LOOP_CHECK_FACTOR * self.supervisor.max_stiffness_N_per_m
         stiffnesses = np.concatenate([[0.0], np.geomspace(100.0, max(top, 200.0), 40)])
-        for quiet, k_e in itertools.product((False, True), stiffnesses):
-            if quiet and inner[P_QUIET_FORCE] <= 0.0:
-                break
-            a, _ = inner_loop_in_contact(self, inner, float(k_e), quiet)
-            radius = float(np.max(np.abs(np.linalg.eigvals(a))))
-            if radius >= 1.0 and quiet:
-                inner[P_QUIET_FORCE] = 0.0  # never quiet
-                break
-            if radius >= 1.0:
-                loop = self.position_loop
-                raise ScenarioError(
-                    "controller.position_loop: the inner loop is "
-                    f"unstable on a contact of "
-                    f"{k_e:.3g} N/m (in [0, {top:.3g}] N/m, {INNER_LOOP_CHECK_FACTOR:g} times "
-                    f"supervisor.max_stiffness_N_per_m; spectral radius {radius:.4f}) with "
-                    f"pole_rad_s = {loop.pole_rad_s:g} rad/s, position_noise_rms_m = "
-                    f"{loop.position_noise_rms_m:g} m, contact_force_drift_N_per_sqrt_s = "
-                    f"{loop.contact_force_drift_N_per_sqrt_s:g} N/sqrt(s) at rate_hz = "
-                    f"{self.rate_hz:g} Hz (a faster rate or a slower pole_rad_s)"
-                )
+
+        def first_unstable(quiet: bool) -> tuple[float, float] | None:
+            """(k_e, spectral radius) of the first unstable contact, None if all are stable."""
+            for k_e in stiffnesses:
+                a, _ = inner_loop_in_contact(self, inner, float(k_e), quiet)
+                radius = float(np.max(np.abs(np.linalg.eigvals(a))))
+                if radius >= 1.0:
+                    return float(k_e), radius
+            return None
+
+        if inner[P_QUIET_FORCE] > 0.0 and first_unstable(quiet=True) is not None:
+            inner[P_QUIET_FORCE] = 0.0  # never quiet
+        unstable = first_unstable(quiet=False)
+        if unstable is not None:
+            k_e, radius = unstable
+            loop = self.position_loop
+            raise ScenarioError(
+                f"controller.position_loop: the inner loop is unstable on a contact of "
+                f"{k_e:.3g} N/m (in [0, {top:.3g}] N/m, {INNER_LOOP_CHECK_FACTOR:g} times "
+                f"supervisor.max_stiffness_N_per_m; spectral radius {radius:.4f}) with "
+                f"pole_rad_s = {loop.pole_rad_s:g} rad/s, position_noise_rms_m = "
+                f"{loop.position_noise_rms_m:g} m, contact_force_drift_N_per_sqrt_s = "
+                f"{loop.contact_force_drift_N_per_sqrt_s:g} N/sqrt(s) at rate_hz = "
+                f"{self.rate_hz:g} Hz (a faster rate or a slower pole_rad_s)"
+            )
 
     def build_parameters(self) -> tuple[FloatArray, ...]:
         """The kernels' parameter vectors: (front end, impedance, adaptive, supervisor, inner)."""

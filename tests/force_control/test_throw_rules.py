@@ -12,6 +12,8 @@ Each rule is checked sample by sample; the jumps they are for (3000 -> 3e5 N/m a
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 
@@ -27,11 +29,11 @@ from force_control import _supervisor as sup
 from force_control.nonlinear_plant import linearize
 
 
-def _real_cylinder() -> ForceController:
-    """The controller designed on the nonlinear cylinder's linearisation (its flow known)."""
+def _real_cylinder(**config: Any) -> ForceController:
+    """A controller designed on the nonlinear cylinder's linearisation (its flow known)."""
     params = NonlinearPlantParams()
     model = linearize(params, params.operating_position_m, params.operating_pressure_Pa())
-    return ForceController(ControllerConfig(model=model))
+    return ForceController(ControllerConfig(model=model, **config))
 
 
 def _observer(x1: float, x2: float) -> tuple[np.ndarray, np.ndarray]:
@@ -164,17 +166,14 @@ def test_on_the_real_cylinder_a_piston_thrown_up_gets_the_full_exhaust() -> None
 
 
 def test_the_throw_speed_stays_above_the_retreat_and_the_position_noise() -> None:
-    params = NonlinearPlantParams()
-    model = linearize(params, params.operating_position_m, params.operating_pressure_Pa())
     # A fast contact speed (the reference retreats at 4 x 0.2 m/s): 1.5 x that.
-    config = ControllerConfig(model=model, supervisor=SupervisorParams(contact_speed_m_s=0.2))
-    assert config.build_parameters()[3][sup.P_THROW_SPEED] == pytest.approx(1.2)
+    fast = _real_cylinder(supervisor=SupervisorParams(contact_speed_m_s=0.2))
+    assert fast.parameters[3][sup.P_THROW_SPEED] == pytest.approx(1.2)
     # 20 um of position noise at 5 kHz: a difference of two readings has 28 um rms per
     # 0.2 ms; 6 of those is 0.85 m/s (with 0.3 m/s the noise fired it 240 times in a hold).
-    sensor = ForceSensorParams(position_noise_rms_m=20e-6)
-    config = ControllerConfig(model=model, rate_hz=5000.0, sensor=sensor)
+    noisy = _real_cylinder(rate_hz=5000.0, sensor=ForceSensorParams(position_noise_rms_m=20e-6))
     expected = sup.THROW_NOISE_SD * 20e-6 * 5000.0
-    assert config.build_parameters()[3][sup.P_THROW_SPEED] == pytest.approx(expected)
+    assert noisy.parameters[3][sup.P_THROW_SPEED] == pytest.approx(expected)
     assert expected == pytest.approx(0.849, abs=1e-3)
 
 
