@@ -31,6 +31,9 @@ where that noise is a large share of the 5 % a hold may overshoot) on a contact 
 least `P_QUIET_STIFFNESS` stiff (where the loop passes most of it) the correction uses a second
 gain (`P_KO_QUIET`), designed for a slower contact-force drift: it trusts each force reading
 less, so less of the sensor's noise reaches the pressure (`ControllerConfig.build_observer`).
+Not in a storm (`track_storm`): once the force error, low-passed, has left a band of a few
+times the noise (a stiffness change, a throw), the other gain corrects until the error has
+been calm for a while, since the slower estimate would lag the change.
 """
 
 from __future__ import annotations
@@ -67,7 +70,11 @@ P_KO_QUIET = 46  # the quiet observer's Kalman gain (4x2), used while the setpoi
 P_QUIET_FORCE = 54  # ... below this [N] (0: never)
 P_QUIET_STIFFNESS = 55  # ... on a contact measured at least this stiff [N/m]
 P_F_P_FLOOR = 56  # the least pressure force there is, with the flow characteristic [N]
-N_PARAMS = 57
+P_CALM_ALPHA = 57  # the storm test's low-pass of the force error, per sample
+P_STORM_BAND = 58  # a storm from when that error leaves this band [N] ...
+P_CALM_BAND = 59  # ... until it has stayed within this one [N] ...
+P_CALM_SAMPLES = 60  # ... for this many samples
+N_PARAMS = 61
 
 MAX_VALVE_FACTOR = 20.0
 """The valve compensation scales a command by at most this (near the atmosphere the exhaust
@@ -78,7 +85,10 @@ S_X2 = 1
 S_X3 = 2
 S_X4 = 3
 S_U = 4  # last valve command [V]
-N_STATE = 5
+S_E_CALM = 5  # the force error, low-passed [N]
+S_N_CALM = 6  # samples it has been within the calm band
+S_STORM = 7  # 1 from when it left the storm band until calm again
+N_STATE = 8
 
 
 def build_inner_loop_parameters(
@@ -98,12 +108,18 @@ def build_inner_loop_parameters(
     quiet_gain: np.ndarray | None = None,
     quiet_force_N: float = 0.0,
     quiet_stiffness_N_per_m: float = 0.0,
+    calm_alpha: float = 1.0,
+    storm_band_N: float = math.inf,
+    calm_band_N: float = 0.0,
+    calm_samples: int = 0,
 ) -> np.ndarray:
     """The parameter vector of `inner_loop_step` (see the module docstring for the gains).
 
     `quiet_gain` (4x2; None: `observer_gain`) is the observer's gain while the setpoint is
     below `quiet_force_N` [N] on a contact at least `quiet_stiffness_N_per_m` [N/m] stiff
-    (module docstring).
+    (module docstring), except in a storm: from when the force error, low-passed by
+    `calm_alpha` per sample, leaves `storm_band_N` [N] until it has stayed within
+    `calm_band_N` [N] for `calm_samples` samples.
     """
     m, f, c, g, p = (
         mass_kg,
@@ -126,6 +142,8 @@ def build_inner_loop_parameters(
     out[P_KO_QUIET : P_KO_QUIET + 8] = quiet.ravel()
     out[P_QUIET_FORCE] = quiet_force_N
     out[P_QUIET_STIFFNESS] = quiet_stiffness_N_per_m
+    out[P_CALM_ALPHA], out[P_STORM_BAND] = calm_alpha, storm_band_N
+    out[P_CALM_BAND], out[P_CALM_SAMPLES] = calm_band_N, calm_samples
     if valve_flow is not None:
         v, k = valve_flow, valve_flow.heat_capacity_ratio
         out[P_COMPENSATE] = 1.0
@@ -199,16 +217,35 @@ def valve_command(p: np.ndarray, s: np.ndarray, u: float, y: float) -> tuple[flo
 
 
 @njit(inline=True)
-def is_quiet(p: np.ndarray, f_d: float, contact: bool, k_s: float) -> bool:
+def track_storm(p: np.ndarray, s: np.ndarray, error: float, contact: bool) -> None:
+    """Low-pass the force error [N]; a storm from when it leaves the storm band until calm.
+
+    Calm: within the calm band for `P_CALM_SAMPLES` samples. A new contact starts calm.
+    """
+    if not contact:
+        s[S_E_CALM], s[S_N_CALM], s[S_STORM] = 0.0, 0.0, 0.0
+        return
+    s[S_E_CALM] += p[P_CALM_ALPHA] * (error - s[S_E_CALM])
+    e = abs(s[S_E_CALM])
+    s[S_N_CALM] = s[S_N_CALM] + 1.0 if e < p[P_CALM_BAND] else 0.0
+    if e > p[P_STORM_BAND]:
+        s[S_STORM] = 1.0
+    elif s[S_N_CALM] >= p[P_CALM_SAMPLES]:
+        s[S_STORM] = 0.0
+
+
+@njit(inline=True)
+def is_quiet(p: np.ndarray, s: np.ndarray, f_d: float, contact: bool, k_s: float) -> bool:
     """Whether the observer corrects with its quiet gain (module docstring).
 
     Args:
         p: The inner loop's parameters.
+        s: Its state (the storm flag, `track_storm`).
         f_d: The setpoint, not shaped [N].
         contact: The supervisor's contact flag.
         k_s: The supervisor's measured secant stiffness [N/m].
     """
-    return contact and f_d < p[P_QUIET_FORCE] and k_s >= p[P_QUIET_STIFFNESS]
+    return contact and f_d < p[P_QUIET_FORCE] and k_s >= p[P_QUIET_STIFFNESS] and s[S_STORM] < 0.5
 
 
 @njit(inline=True)

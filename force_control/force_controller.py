@@ -76,9 +76,22 @@ QUIET_SETPOINT_PER_NOISE = 50.0
 """The quiet observer (`_inner_loop`) runs while the setpoint is below this times the sensor's
 stated noise (0.1 N: 5 N; a noise-free sensor: never)."""
 QUIET_STIFFNESS_N_PER_M = 5.0e4
-"""... on a contact whose measured secant is at least this stiff: at 3e4 N/m 8 % of the noise
-reaches the contact force with the other gain, and the quiet one changed the friction's hunting
-on the nonlinear cylinder (2 N hold, k0 200: overshoot 4.3 -> 5.5 %)."""
+"""... on a contact whose measured secant is at least this stiff (linear plant): at 3e4 N/m 8 %
+of the noise reaches the contact force with the other gain; the quiet one slows the 2 N holds'
+loading there (3e4 N/m, k0 1e6: overshoot 4.6 -> 5.7 %)."""
+QUIET_STIFFNESS_FRICTION_N_PER_M = 1.0e4
+"""... or this stiff on a cylinder with Coulomb friction, where the other gain's correction of the
+noise sets the friction hunting (nonlinear, 3 N holds: 4e4 N/m 7.0 -> 2.3 %, 5e4 N/m 5.4 ->
+3.7 %; 3e4 N/m, 2 N: 4.3 -> 3.8 %), ..."""
+STORM_TIME_CONSTANT_S = 0.02
+"""... except in a storm: the force error (measured, filtered, minus the lagged setpoint),
+low-passed with this time constant, ..."""
+STORM_BAND_PER_NOISE = 5.0
+"""... has left this times the sensor's noise ..."""
+CALM_BAND_PER_NOISE = 2.0
+"""... and has not yet been back within this times the noise ..."""
+CALM_TIME_S = 0.1
+"""... for this long."""
 QUIET_DRIFT_PER_FORCE_NOISE_PER_SQRT_S = 10.0
 """The quiet observer's contact-force drift: this times the force noise it is designed for, per
 sqrt(s) (1 N/sqrt(s) at 0.1 N, the default drift 3). 0.1 N of noise at 3e5 N/m: 23 % of it
@@ -290,7 +303,10 @@ class ControllerConfig:
         if supervisor[P_SUP_APPROACH] == 0.0:
             supervisor[P_SUP_APPROACH] = 1e3  # no limit: the law drives the approach
         ad, bd, gain = self.build_observer()
-        quiet_force = QUIET_SETPOINT_PER_NOISE * self.sensor.noise_rms_N
+        noise = self.sensor.noise_rms_N
+        quiet_force = QUIET_SETPOINT_PER_NOISE * noise
+        friction = model.coulomb_friction_N > 0.0
+        quiet_stiffness = QUIET_STIFFNESS_FRICTION_N_PER_M if friction else QUIET_STIFFNESS_N_PER_M
         quiet_gain = self.build_observer(quiet=True)[2] if quiet_force > 0.0 else gain
         inner = build_inner_loop_parameters(
             mass_kg=model.mass_kg,
@@ -307,7 +323,11 @@ class ControllerConfig:
             valve_flow=model.valve_flow,
             quiet_gain=quiet_gain,
             quiet_force_N=quiet_force,
-            quiet_stiffness_N_per_m=QUIET_STIFFNESS_N_PER_M,
+            quiet_stiffness_N_per_m=quiet_stiffness,
+            calm_alpha=-math.expm1(-dt / STORM_TIME_CONSTANT_S),
+            storm_band_N=STORM_BAND_PER_NOISE * noise,
+            calm_band_N=CALM_BAND_PER_NOISE * noise,
+            calm_samples=round(CALM_TIME_S / dt),
         )
         vectors = (front, impedance, estimator, supervisor, inner)
         if not all(np.all(np.isfinite(v)) for v in vectors):

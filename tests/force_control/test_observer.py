@@ -7,6 +7,8 @@ The gain is checked against the Kalman recursion run to convergence, and the inn
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -171,7 +173,7 @@ def test_the_quiet_gain_corrects_at_low_setpoints_on_stiff_contacts(
     into the estimates by its own gain, and (noise 0.1 N) by much less into the contact force."""
     config = ControllerConfig(sensor=ForceSensorParams(noise_rms_N=noise_N))
     pl = config.build_parameters()[4]
-    assert inner.is_quiet(pl, f_d, contact, k_s) == quiet
+    assert inner.is_quiet(pl, np.zeros(inner.N_STATE), f_d, contact, k_s) == quiet
     for used in (False, True):
         start = inner.P_KO_QUIET if used else inner.P_KO
         s = np.zeros(inner.N_STATE)
@@ -193,7 +195,7 @@ def test_a_quiet_gain_unstable_in_the_range_is_switched_off_not_refused() -> Non
     )
     pl = config.build_parameters()[4]
     assert pl[inner.P_QUIET_FORCE] == 0.0
-    assert not inner.is_quiet(pl, 1.0, True, 1.0e6)
+    assert not inner.is_quiet(pl, np.zeros(inner.N_STATE), 1.0, True, 1.0e6)
     # ... and the quiet gain is unstable there indeed.
     radius = [
         float(np.max(np.abs(np.linalg.eigvals(inner_loop_in_contact(config, pl, k, True)[0]))))
@@ -203,3 +205,48 @@ def test_a_quiet_gain_unstable_in_the_range_is_switched_off_not_refused() -> Non
     # At 1 kHz it is kept.
     config = ControllerConfig(sensor=ForceSensorParams(noise_rms_N=0.1))
     assert config.build_parameters()[4][inner.P_QUIET_FORCE] == pytest.approx(5.0)
+
+
+def test_with_coulomb_friction_the_quiet_gain_runs_from_softer_contacts() -> None:
+    """On a cylinder with Coulomb friction the default gain's correction of the noise sets the
+    friction hunting (nonlinear, 4e4 N/m at 3 N: one seed of five at 6.8 %): the quiet gain
+    runs from 1e4 N/m there, from 5e4 N/m without friction."""
+    noisy = ForceSensorParams(noise_rms_N=0.1)
+    plain = ControllerConfig(sensor=noisy).build_parameters()[4]
+    model = replace(ControllerConfig().model, coulomb_friction_N=1.0)
+    rough = ControllerConfig(sensor=noisy, model=model).build_parameters()[4]
+    s = np.zeros(inner.N_STATE)
+    cases = [(5.0e3, False, False), (2.0e4, False, True), (5.0e4, True, True)]
+    for k_s, in_plain, in_rough in cases:
+        assert inner.is_quiet(plain, s, 2.0, True, k_s) == in_plain
+        assert inner.is_quiet(rough, s, 2.0, True, k_s) == in_rough
+
+
+def test_a_storm_of_force_error_switches_the_quiet_gain_off_until_calm() -> None:
+    """The force error low-passed over 20 ms: beyond 5 times the noise (0.5 N) a storm, the
+    default gain, until it has stayed within 2 times the noise (0.2 N) for 0.1 s. A new contact
+    starts calm."""
+    config = ControllerConfig(sensor=ForceSensorParams(noise_rms_N=0.1))
+    pl, dt = config.build_parameters()[4], config.dt_s
+    s = np.zeros(inner.N_STATE)
+
+    def run(error_N: float, seconds: float) -> list[bool]:
+        quiet = []
+        for _ in range(round(seconds / dt)):
+            inner.track_storm(pl, s, error_N, True)
+            quiet.append(inner.is_quiet(pl, s, 2.0, True, 3.0e5))
+        return quiet
+
+    assert all(run(0.45, 0.5))  # within the storm band, however long
+    s[:] = 0.0
+    stormy = run(1.0, 0.1)
+    # The low-pass (20 ms) reaches 0.5 N of a 1 N step after ln 2 x 20 ms = 14 ms.
+    assert stormy.index(False) == pytest.approx(0.02 * np.log(2.0) / dt, abs=1.5)
+    assert not any(stormy[20:])
+    back = run(0.0, 0.3)
+    # Within 0.2 N after ln 5 x 20 ms = 32 ms, then 0.1 s calm.
+    assert back.index(True) == pytest.approx((0.02 * np.log(5.0) + 0.1) / dt, abs=2.5)
+    assert all(back[back.index(True) :])
+    run(1.0, 0.1)
+    inner.track_storm(pl, s, 0.0, False)  # a loss ends it
+    assert inner.is_quiet(pl, s, 2.0, True, 3.0e5)
