@@ -13,6 +13,7 @@ Figures ("first contact": the first sample with a contact force):
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -216,12 +217,14 @@ def free_mass_peak_N(
 
 def _stiffness_cases() -> list[Case]:
     cases = []
+    # Stiff starts (1e5, 3e5 N/m: their 100x drops) and F_d 25 (stiffenings whose free mass
+    # stays under the limit) were added after the probes of session 10.
     for factor in (10.0, 0.1, 100.0, 0.01):
-        for k_e in (3000.0, 3.0e4):
+        for k_e in (3000.0, 3.0e4, 1.0e5, 3.0e5):
             k_after = k_e * factor
             if not (200.0 <= k_after <= 3.0e5) or (k_after < 500.0):
                 continue
-            for f_d in (4.0, 10.0):
+            for f_d in (4.0, 10.0, 25.0):
                 if f_d / min(k_e, k_after) > 0.025:
                     continue
                 for ramp in (0.0, 0.05):
@@ -303,34 +306,61 @@ def _lift_off_cases() -> list[Case]:
 
 def _moving_cases() -> list[Case]:
     cases = []
-    for speed, bound in ((0.002, 1.0), (0.005, 2.0)):
-        for direction in (1.0, -1.0):  # +: receding (deeper), -: approaching
-            for k_e in (3000.0, 3.0e4):
-                f_d = 10.0
-                table = _base(5.0, k_e, f_d)
-                y0 = 0.004 if direction > 0 else 0.014
-                table["scenario"]["initial_position_m"] = y0 - 0.5e-3
-                table["environment"].update(
-                    position_times_s=[0.0, 2.0, 4.0],
-                    position_m=[y0, y0, y0 + direction * speed * 2.0],
-                    position_interpolation="linear",
-                )
+    # F_d 2 and 40 were added after the probes of session 10 (the table had F_d 10 only).
+    for speed, direction, k_e, f_d in itertools.product(
+        (0.002, 0.005), (1.0, -1.0), (3000.0, 3.0e4), (10.0, 2.0, 40.0)
+    ):
+        bound = 1.0 if speed == 0.002 else 2.0
+        table = _base(5.0, k_e, f_d)
+        y0 = 0.004 if direction > 0 else 0.014  # +: receding (deeper), -: approaching
+        table["scenario"]["initial_position_m"] = y0 - 0.5e-3
+        table["environment"].update(
+            position_times_s=[0.0, 2.0, 4.0],
+            position_m=[y0, y0, y0 + direction * speed * 2.0],
+            position_interpolation="linear",
+        )
 
-                def judge(tr: ForceTrace, bound: float = bound) -> list[Target]:
-                    w = (tr.t_s >= 2.2) & (tr.t_s <= 4.0)
-                    return [
-                        Target(
-                            "max abs error [N]", float(np.max(np.abs(tr.force_error_N[w]))), bound
-                        ),
-                        Target("peak [N]", float(np.max(tr.f_contact_N)), LIMIT_N),
-                    ]
+        def judge(tr: ForceTrace, bound: float = bound) -> list[Target]:
+            w = (tr.t_s >= 2.2) & (tr.t_s <= 4.0)
+            return [
+                Target("max abs error [N]", float(np.max(np.abs(tr.force_error_N[w]))), bound),
+                Target("peak [N]", float(np.max(tr.f_contact_N)), LIMIT_N),
+            ]
 
-                what = "receding" if direction > 0 else "approaching"
-                cases.append(
-                    Case(
-                        "moving surface", f"{what} {speed * 1e3:g} mm/s, k_e {k_e:g}", table, judge
-                    )
-                )
+        what = "receding" if direction > 0 else "approaching"
+        name = f"{what} {speed * 1e3:g} mm/s, k_e {k_e:g}"
+        name += "" if f_d == 10.0 else f", F_d {f_d:g}"
+        cases.append(Case("moving surface", name, table, judge))
+    cases.extend(_wavy_cases())
+    return cases
+
+
+def _wavy_cases() -> list[Case]:
+    """A surface whose height is a sine under the tool: a height error along a path.
+
+    0.3 mm at 1 Hz, 1.9 mm/s at its fastest, judged by the 2 mm/s rule (session 10's probes).
+    """
+    cases = []
+    amplitude, frequency = 3.0e-4, 1.0
+    times = np.round(np.arange(0.0, 5.001, 0.005), 3)
+    for k_e, f_d in itertools.product((3000.0, 3.0e4), (3.0, 10.0, 30.0)):
+        table = _base(5.0, k_e, f_d)
+        wave = np.where(times < 2.0, 0.0, amplitude * np.sin(2 * np.pi * frequency * (times - 2.0)))
+        table["environment"].update(
+            position_times_s=times.tolist(),
+            position_m=(0.002 + wave).round(9).tolist(),
+            position_interpolation="linear",
+        )
+
+        def judge(tr: ForceTrace) -> list[Target]:
+            w = tr.t_s >= 2.2
+            return [
+                Target("max abs error [N]", float(np.max(np.abs(tr.force_error_N[w]))), 1.0),
+                Target("peak [N]", float(np.max(tr.f_contact_N)), LIMIT_N),
+            ]
+
+        name = f"sine 0.3 mm 1 Hz, k_e {k_e:g}, F_d {f_d:g}"
+        cases.append(Case("moving surface", name, table, judge))
     return cases
 
 
