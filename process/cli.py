@@ -448,7 +448,9 @@ def _command_check_program(args: argparse.Namespace) -> int:
                 f"{figures['peak_speed_usage']:.0%} / {figures['peak_acceleration_usage']:.0%}",
             )
         )
-        rows.append(("largest position range use", f"{max(figures['limit_usage'].values()):.0%}"))
+        if figures.get("limit_usage"):  # none where no pose has the program's leg lengths
+            usage = max(figures["limit_usage"].values())
+            rows.append(("largest position range use", f"{usage:.0%}"))
     if "max_tip_deviation_m" in figures:
         rows.append(
             ("tip deviation from the plan", f"{figures['max_tip_deviation_m'] * 1e3:.5f} mm")
@@ -482,7 +484,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _command_sweep(args)
         return _command_view(args)
     except ValueError as exc:  # every bad-input error of the packages subclasses ValueError
-        print(f"polishplan {args.command}: error: {exc}", file=sys.stderr)
+        # One line, whatever the message holds (numpy's CSV errors span lines).
+        print(f"polishplan {args.command}: error: {' '.join(str(exc).split())}", file=sys.stderr)
         return EXIT_BAD_INPUT
 
 

@@ -105,6 +105,9 @@ float32 or compressed on disk, float64 in memory) at least 1 B."""
 TRANSFER_S = 10.0
 """Approach and retract: at least this long [s] (10 s on the default job)."""
 TABLE_STEP_M = 2.5e-4
+MAX_COUNT = 10**18
+"""Counts (samples, program lines) are capped here: a job of a feed of 5e-324 m/s has an
+infinite duration, and its lower bound is still a refusal (no machine holds 1e18 samples)."""
 
 
 class ResourceError(ProcessError, ValueError):
@@ -200,6 +203,11 @@ def _figuring_duration_s(job: Any, length_m: float) -> float | None:
     return max(length_m / job.planner.feed_max_m_s, volume / rate)
 
 
+def _count(value: float) -> int:
+    """ceil(value), at most `MAX_COUNT` (an infinite or astronomic figure stays a number)."""
+    return math.ceil(min(value, MAX_COUNT))
+
+
 def estimate_job(job: Any) -> ResourceEstimate:
     """Samples, grid cells, memory and output size of `polishplan run` on `job`."""
     length = _path_length_m(job) or 0.0
@@ -209,7 +217,7 @@ def estimate_job(job: Any) -> ResourceEstimate:
     figuring_s = _figuring_duration_s(job, length)
     polish_s = length / limits.feed_m_s if figuring_s is None else figuring_s
     duration = polish_s + TRANSFER_S + rest_s
-    samples = math.ceil(duration * limits.servo_rate_hz)
+    samples = _count(duration * limits.servo_rate_hz)
     rate_text = f"x planner.servo_rate_hz = {limits.servo_rate_hz:g} Hz"
     sample_text = (
         f"{samples:,} servo samples (path {length:.4g} m / planner.feed_m_s = "
@@ -282,7 +290,7 @@ def check_program_lines(job: Any) -> None:
         feed = max(feed, job.planner.feed_max_m_s)
     longest = export.segment_rule == "longest"
     step_ms = DIALECTS[export.dialect].max_segment_ms if longest else export.segment_time_ms
-    lines = math.ceil(stretch_m / feed * 1e3 / step_ms)
+    lines = _count(stretch_m / feed * 1e3 / step_ms)
     if lines > export.lines_per_program:
         raise ResourceError(
             f"export.lines_per_program = {export.lines_per_program}: a stretch of "

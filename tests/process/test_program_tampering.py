@@ -405,3 +405,21 @@ def test_a_bad_header_is_unparsable(tmp_path: Path, old: str, new: str, message:
     result = check_program(path, ROBOT)
     assert result.syntax_error and message in result.errors[0], result.errors
     _rejected(path, 2)
+
+
+def test_a_pvt_point_no_pose_reaches_is_a_limit_failure_not_a_crash(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # Leg lengths the forward kinematics cannot solve: the check stops there, and the CLI's
+    # summary, which has no range usage to show, must still print the error (was
+    # "max() arg is an empty sequence", exit 2).
+    path = _program(tmp_path)
+    lines = path.read_text().split("\n")
+    i = [k for k, line in enumerate(lines) if line.startswith("U")][3]
+    lines[i] = re.sub(r"^U[0-9.]+", "U2000.0000", lines[i])
+    path.write_text("\n".join(lines))
+    fx.reseal(path)
+    assert polishplan(["check-program", str(path)]) == 1
+    err = capsys.readouterr().err
+    assert f"lines {i + 1}-" in err or "leg lengths no pose has" in err, err
+    assert "error:" not in err, err
