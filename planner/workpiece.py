@@ -269,6 +269,51 @@ class SphericalMirror(Workpiece):
         return trimesh.Trimesh(top, np.array(faces), process=False)
 
 
+MESH_FORMATS = ("stl", "obj", "ply", "off", "glb", "gltf")
+"""Mesh file extensions read (by trimesh)."""
+MAX_MESH_SPAN_M = 10.0
+"""Largest extent of a mesh workpiece along any axis [m]: the plate's largest diameter. A
+400 mm part exported in millimetres spans 400 "m" and is refused with the hint."""
+
+
+def _check_binary_stl(path: Path) -> None:
+    """A binary STL's size must be its header's: 84 B + 50 B a triangle.
+
+    trimesh reads a binary STL whose size disagrees as ASCII, which fails on a missing text
+    decoder ("No module named 'charset_normalizer'"), not on the file.
+    """
+    with path.open("rb") as stream:
+        head = stream.read(84)
+    size = path.stat().st_size
+    if len(head) < 84:
+        return  # shorter than a binary header: ASCII or empty, trimesh says which
+    count = int.from_bytes(head[80:84], "little")
+    if 84 + 50 * count == size or head.lstrip().lower().startswith(b"solid"):
+        return  # binary of the right size, or ASCII
+    raise WorkpieceError(
+        f"mesh file {str(path)!r}: a binary STL whose header says {count:,} triangles "
+        f"({84 + 50 * count:,} bytes) but the file has {size:,} bytes: truncated or not an STL"
+    )
+
+
+def _check_vertices(mesh: trimesh.Trimesh, shown: str) -> None:
+    """Finite vertices, and an extent a workpiece can have in metres."""
+    vertices = np.asarray(mesh.vertices)
+    bad = np.flatnonzero(~np.all(np.isfinite(vertices), axis=1))
+    if bad.size:
+        raise WorkpieceError(
+            f"mesh file {shown}: vertex {int(bad[0])} is {vertices[bad[0]].tolist()}: "
+            f"every coordinate must be finite ({bad.size} vertices are not) [m]"
+        )
+    span = np.ptp(vertices, axis=0)
+    if float(np.max(span)) > MAX_MESH_SPAN_M:
+        raise WorkpieceError(
+            f"mesh file {shown}: spans {span[0]:.4g} x {span[1]:.4g} x {span[2]:.4g} m: a "
+            f"workpiece is at most {MAX_MESH_SPAN_M:g} m across; mesh files are read in "
+            "metres (a file in millimetres? scale it by 0.001)"
+        )
+
+
 @dataclass(frozen=True, kw_only=True)
 class MeshWorkpiece(Workpiece):
     """Any surface trimesh loads (STL, OBJ, PLY), in its own local frame (z: outward).
@@ -290,14 +335,24 @@ class MeshWorkpiece(Workpiece):
             WorkpieceError: The file is missing, unreadable, or holds no triangles.
         """
         path = Path(path)
+        shown = repr(str(path))
         if not path.is_file():
-            raise WorkpieceError(f"mesh file {str(path)!r}: no such file")
+            raise WorkpieceError(f"mesh file {shown}: no such file")
+        suffix = path.suffix.lower().lstrip(".")
+        if suffix not in MESH_FORMATS:
+            raise WorkpieceError(
+                f"mesh file {shown}: unknown mesh format {path.suffix!r} (one of "
+                f"{', '.join('.' + f for f in MESH_FORMATS)})"
+            )
+        if suffix == "stl":
+            _check_binary_stl(path)
         try:
             mesh = trimesh.load(path, force="mesh")
         except Exception as exc:  # trimesh raises many kinds for a bad file
-            raise WorkpieceError(f"mesh file {str(path)!r}: cannot load it ({exc})") from exc
+            raise WorkpieceError(f"mesh file {shown}: cannot load it ({exc})") from exc
         if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
-            raise WorkpieceError(f"mesh file {str(path)!r}: holds no triangles")
+            raise WorkpieceError(f"mesh file {shown}: holds no triangles")
+        _check_vertices(mesh, shown)
         return cls(name=path.stem, mesh=mesh, source=str(path), placement=placement or Placement())
 
     @property

@@ -81,3 +81,49 @@ def test_bad_workpieces(tmp_path: Path) -> None:
     with pytest.raises(WorkpieceError, match=r"FlatPlate\.diameter_m = 0: must be a number in \(0"):
         FlatPlate(diameter_m=0)
     assert isinstance(FlatPlate().build_mesh(), trimesh.Trimesh)
+
+
+def _flat_grid(half_width_m: float, n: int = 11) -> trimesh.Trimesh:
+    """A flat square surface at z = 0, n x n vertices."""
+    g = np.linspace(-half_width_m, half_width_m, n)
+    x, y = np.meshgrid(g, g, indexing="ij")
+    vertices = np.column_stack([x.ravel(), y.ravel(), np.zeros(x.size)])
+    k = np.arange(x.size).reshape(n, n)
+    a, b, c, d = k[:-1, :-1].ravel(), k[1:, :-1].ravel(), k[1:, 1:].ravel(), k[:-1, 1:].ravel()
+    faces = np.vstack([np.column_stack([a, b, c]), np.column_stack([a, c, d])])
+    return trimesh.Trimesh(vertices, faces, process=False)
+
+
+def test_a_mesh_in_millimetres_is_refused_with_the_hint(tmp_path: Path) -> None:
+    _flat_grid(0.2).export(tmp_path / "metres.stl")
+    assert MeshWorkpiece.load(tmp_path / "metres.stl").aperture_radius_m == pytest.approx(
+        0.2 * np.sqrt(2)
+    )
+    _flat_grid(200.0).export(tmp_path / "mm.stl")  # the same plate exported in millimetres
+    with pytest.raises(WorkpieceError, match=r"spans 400 x 400 x 0 m: .* at most 10 m .*milli"):
+        MeshWorkpiece.load(tmp_path / "mm.stl")
+
+
+def test_a_truncated_binary_stl_names_its_sizes(tmp_path: Path) -> None:
+    # trimesh read it as ASCII and failed on "No module named 'charset_normalizer'".
+    data = _flat_grid(0.2).export(file_type="stl")
+    (tmp_path / "cut.stl").write_bytes(data[: 84 + 50 * 30])
+    with pytest.raises(
+        WorkpieceError, match=r"header says 200 triangles \(10,084 bytes\) but the "
+    ):
+        MeshWorkpiece.load(tmp_path / "cut.stl")
+
+
+def test_an_unknown_mesh_format_is_named(tmp_path: Path) -> None:
+    (tmp_path / "w.xyz").write_text("0 0 0\n1 0 0\n")
+    with pytest.raises(WorkpieceError, match=r"unknown mesh format '\.xyz' \(one of \.stl, "):
+        MeshWorkpiece.load(tmp_path / "w.xyz")
+
+
+def test_a_non_finite_vertex_is_refused() -> None:
+    from planner.workpiece import _check_vertices
+
+    mesh = _flat_grid(0.2)
+    mesh.vertices[3] = [np.nan, 0.0, 0.0]
+    with pytest.raises(WorkpieceError, match=r"vertex 3 is \[nan, 0.0, 0.0\]: every coordinate"):
+        _check_vertices(mesh, "'w.ply'")
