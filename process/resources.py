@@ -39,6 +39,7 @@ __all__ = [
     "check_budget",
     "check_input_file",
     "check_map_file",
+    "check_map_pixels",
     "check_mesh_file",
     "check_output_room",
     "check_program_lines",
@@ -102,6 +103,9 @@ MAP_MEMORY_PER_FILE_BYTE = {".csv": 4}
 """Peak memory of reading a measured map per byte of its file, a lower bound: a CSV grid
 9.1 B (numpy's genfromtxt), a .npy 2.1 B measured; binary formats (.npy, .h5, .datx, .dat:
 float32 or compressed on disk, float64 in memory) at least 1 B."""
+MAP_MEMORY_PER_PIXEL_B = 16
+"""Peak memory per pixel of reading and placing a map, a lower bound: its heights as float64
+and the placed copy (12 000 x 12 000 float32 pixels in a 1 MB gzip file read in 57 s)."""
 TRANSFER_S = 10.0
 """Approach and retract: at least this long [s] (10 s on the default job)."""
 TABLE_STEP_M = 2.5e-4
@@ -435,6 +439,24 @@ def check_mesh_file(path: str | Path, key: str, error: type[ValueError] = Resour
             "decimate the mesh or raise --max-memory"
         )
     return faces
+
+
+def check_map_pixels(pixels: int, what: str, error: type[ValueError] = ResourceError) -> None:
+    """Refuse a map of `pixels` heights whose reading would exceed the memory budget in force.
+
+    For formats that store the map compressed (HDF5): the file's size says nothing then.
+
+    Raises:
+        error: With the pixel count, the figure and the budget.
+    """
+    need = BASE_MEMORY_B + pixels * MAP_MEMORY_PER_PIXEL_B
+    budget = memory_budget()
+    if need > budget:
+        raise error(
+            f"{what}: a map of {pixels:,} pixels would need at least {_size(need)} of memory "
+            f"to read and place, over the budget of {_size(budget)} (--max-memory); resample "
+            "the map or raise --max-memory"
+        )
 
 
 def check_map_file(path: str | Path, key: str, error: type[ValueError] = ResourceError) -> None:

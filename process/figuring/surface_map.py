@@ -26,7 +26,9 @@ from process.figuring.exceptions import MeasuredSurfaceError
 from process.figuring.readers import RawSurface
 
 __all__ = [
+    "MAX_ERROR_PV_M",
     "MAX_INVALID_FRACTION",
+    "MAX_PIXEL_SIZE_M",
     "TERMS",
     "PlacedSurface",
     "SurfacePlacement",
@@ -36,6 +38,13 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 TERMS = ("piston", "tilt", "power")
+MAX_PIXEL_SIZE_M = 0.1
+"""Largest pixel pitch, the file's or `figuring.pixel_size_m` [m] (a pitch of 1 m made a map
+999 m wide)."""
+MAX_ERROR_PV_M = 1e-4
+"""Largest peak to valley of the placed error over the clear aperture [m]. Figuring removes
+nanometres to micrometres; a map of 100 um PV (days of dwell at the default head's rate) is
+one read in the wrong unit (heights in nm taken as metres) or with a wrong scale."""
 MAX_INVALID_FRACTION = 0.01
 """Largest fraction of the clear aperture's nodes that may be invalid (dropouts); they are
 filled from the nearest valid node and counted in the report. More is an error."""
@@ -181,6 +190,11 @@ def place_surface(
         raise MeasuredSurfaceError(
             f"{raw.source}: the file gives no pixel size: set figuring.pixel_size_m [m]"
         )
+    if placement.pixel_size_m is None and not 0.0 < pixel <= MAX_PIXEL_SIZE_M:
+        raise MeasuredSurfaceError(
+            f"{raw.source}: the file's pixel size {pixel!r} m must be in (0, "
+            f"{MAX_PIXEL_SIZE_M:g}] [m]; set figuring.pixel_size_m if the file's is wrong"
+        )
     radius = placement.clear_aperture_radius_m
     if half_width_m < radius:
         raise MeasuredSurfaceError(
@@ -232,6 +246,13 @@ def place_surface(
     values, removed = _remove_terms(
         values, u[aperture] / radius, v[aperture] / radius, placement.remove_terms, radius
     )
+    pv = float(np.max(values) - np.min(values))
+    if not pv <= MAX_ERROR_PV_M:
+        raise MeasuredSurfaceError(
+            f"{raw.source}: the measured error is {pv:.4g} m PV over the clear aperture (read "
+            f"as {raw.file_units}): must be at most {MAX_ERROR_PV_M:g} m [m]; is the file's "
+            "unit or scale wrong?"
+        )
     error[aperture] = values
     return PlacedSurface(
         u_m=axis,

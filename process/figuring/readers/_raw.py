@@ -12,7 +12,14 @@ from numpy.typing import NDArray
 
 from process.figuring.exceptions import MeasuredSurfaceError
 
-__all__ = ["RawSurface", "finish_raw_surface", "parse_length_m"]
+__all__ = [
+    "RawSurface",
+    "check_factor",
+    "check_wavelength_m",
+    "finish_raw_surface",
+    "parse_length_m",
+    "read_dataset",
+]
 
 FloatArray = NDArray[np.float64]
 _LENGTH_UNITS_M = {
@@ -26,6 +33,10 @@ _LENGTH_UNITS_M = {
     "in": 0.0254,
 }
 _NUMBER_UNIT = re.compile(r"^\s*([-+0-9.eE]+)\s*([A-Za-zµ]+)\s*$")
+WAVELENGTH_RANGE_M = (1e-7, 2e-5)
+"""Wavelengths an interferometer measures with [m]: ultraviolet to the CO2 laser's 10.6 um."""
+NUMERIC_KINDS = "iuf"
+"""numpy dtype kinds of a height map: integers and reals (not bool, complex, text, records)."""
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -84,6 +95,54 @@ def parse_length_m(text: str | bytes, *, source: str, key: str) -> float:
     if not math.isfinite(value):
         raise MeasuredSurfaceError(f"{source}: {key} = {text!r}: not finite")
     return value
+
+
+def check_wavelength_m(value: float, *, source: str, key: str) -> float:
+    """`value` if it is a wavelength an interferometer uses (`WAVELENGTH_RANGE_M`) [m].
+
+    A zero wavelength made every height 0 and a negative one turned the map upside down.
+    """
+    lo, hi = WAVELENGTH_RANGE_M
+    if not (math.isfinite(value) and lo <= value <= hi):
+        raise MeasuredSurfaceError(
+            f"{source}: {key} = {value!r} m: must be a wavelength in [{lo:g}, {hi:g}] [m]"
+        )
+    return value
+
+
+def check_factor(value: object, *, source: str, key: str, high: float = 10.0) -> float:
+    """A positive finite scale factor (scale, obliquity, wedge, aspect) in (0, high]."""
+    try:
+        factor = float(np.asarray(value, dtype=np.float64).reshape(-1)[0])
+    except (TypeError, ValueError, IndexError):
+        factor = math.nan
+    if not (math.isfinite(factor) and 0.0 < factor <= high):
+        raise MeasuredSurfaceError(
+            f"{source}: {key} = {value!r}: must be a number in (0, {high:g}]"
+        )
+    return factor
+
+
+def read_dataset(node: object, *, source: str, key: str) -> np.ndarray:
+    """An HDF5 dataset's values as float64, checked before they are read.
+
+    Raises:
+        MeasuredSurfaceError: `node` is a group, holds no real numbers (text, complex, bool,
+            records), or would need more memory than the budget (a compressed map's pixels,
+            not its file size, set that).
+    """
+    import h5py
+
+    from process.resources import check_map_pixels
+
+    if not isinstance(node, h5py.Dataset):
+        raise MeasuredSurfaceError(f"{source}: {key} is a group, not a dataset of heights")
+    if node.dtype.kind not in NUMERIC_KINDS:
+        raise MeasuredSurfaceError(
+            f"{source}: {key} holds {node.dtype}: must hold real numbers (the heights)"
+        )
+    check_map_pixels(int(node.size), f"{source}: {key}", MeasuredSurfaceError)
+    return np.asarray(node[()], dtype=np.float64)
 
 
 def finish_raw_surface(

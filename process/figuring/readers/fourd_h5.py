@@ -12,13 +12,19 @@ the error twice). The reader keeps the file's values and reports the factor
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
 
 from process.figuring.exceptions import MeasuredSurfaceError
-from process.figuring.readers._raw import RawSurface, finish_raw_surface, parse_length_m
+from process.figuring.readers._raw import (
+    RawSurface,
+    check_factor,
+    check_wavelength_m,
+    finish_raw_surface,
+    parse_length_m,
+    read_dataset,
+)
 
 __all__ = ["read_4d_h5"]
 
@@ -44,7 +50,7 @@ def read_4d_h5(path: str | Path) -> RawSurface:
                 raise MeasuredSurfaceError(
                     f"{source}: no dataset {DATASET!r}: not a 4D 4Sight measurement"
                 )
-            data = np.asarray(f[DATASET][()], dtype=np.float64)
+            data = read_dataset(f[DATASET], source=source, key=DATASET)
             attrs = {k: _text(v) for k, v in f[GROUP].attrs.items()}
     except OSError as exc:
         raise MeasuredSurfaceError(f"{source}: not a readable HDF5 file ({exc})") from None
@@ -54,7 +60,9 @@ def read_4d_h5(path: str | Path) -> RawSurface:
             raise MeasuredSurfaceError(
                 f"{source}: {GROUP} height_units = {units!r} but no wavelength attribute"
             )
-        wavelength = parse_length_m(attrs["wavelength"], source=source, key=f"{GROUP} wavelength")
+        key = f"{GROUP} wavelength"
+        wavelength = parse_length_m(attrs["wavelength"], source=source, key=key)
+        check_wavelength_m(wavelength, source=source, key=key)
         scale, described = wavelength, f"waves of {wavelength * 1e9:.4g} nm"
     elif units.lower() in ("nm", "um", "mm", "m"):
         scale = parse_length_m(f"1 {units}", source=source, key=f"{GROUP} height_units")
@@ -63,7 +71,7 @@ def read_4d_h5(path: str | Path) -> RawSurface:
         raise MeasuredSurfaceError(
             f"{source}: {GROUP} height_units = {units!r}: must be one of wv, nm, um, mm, m"
         )
-    aspect = float(attrs.get("aspect", "1") or 1.0)
+    aspect = check_factor(attrs.get("aspect") or 1.0, source=source, key=f"{GROUP} aspect")
     if abs(aspect - 1.0) > 1e-6:
         raise MeasuredSurfaceError(
             f"{source}: {GROUP} aspect = {aspect:g}: only square pixels (aspect 1) are supported"
@@ -75,14 +83,7 @@ def read_4d_h5(path: str | Path) -> RawSurface:
     )
     factor = 1.0
     if attrs.get("lut_type", "").lower() == "opd" and attrs.get("wedge"):
-        try:
-            factor = float(attrs["wedge"])
-        except ValueError:
-            factor = math.nan
-        if not (math.isfinite(factor) and 0.0 < factor <= 10.0):
-            raise MeasuredSurfaceError(
-                f"{source}: {GROUP} wedge = {attrs['wedge']!r}: must be a number in (0, 10]"
-            )
+        factor = check_factor(attrs["wedge"], source=source, key=f"{GROUP} wedge")
     data[(data >= 0.999999 * FLOAT32_MAX) | ~np.isfinite(data)] = np.nan
     return finish_raw_surface(
         data * scale,

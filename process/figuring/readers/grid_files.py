@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from process.figuring.exceptions import MeasuredSurfaceError
-from process.figuring.readers._raw import RawSurface, finish_raw_surface
+from process.figuring.readers._raw import NUMERIC_KINDS, RawSurface, finish_raw_surface
 
 __all__ = ["read_csv_grid", "read_npy_array"]
 
@@ -40,8 +40,8 @@ def read_npy_array(path: str | Path) -> RawSurface:
         data = np.load(path, allow_pickle=False)
     except (OSError, ValueError) as exc:
         raise MeasuredSurfaceError(f"{source}: not a .npy array ({exc})") from None
-    if not np.issubdtype(data.dtype, np.number):
-        raise MeasuredSurfaceError(f"{source}: array of {data.dtype}: must hold numbers [m]")
+    if data.dtype.kind not in NUMERIC_KINDS:  # complex lost its imaginary part with a warning
+        raise MeasuredSurfaceError(f"{source}: array of {data.dtype}: must hold real numbers [m]")
     return finish_raw_surface(
         data, pixel_size_m=None, file_units="m", file_format="npy", path=path, key="array"
     )

@@ -10,10 +10,16 @@ way MetroPro does and read them back). It is imported only here, when a .dat is 
 from __future__ import annotations
 
 import struct
+import warnings
 from pathlib import Path
 
 from process.figuring.exceptions import MeasuredSurfaceError
-from process.figuring.readers._raw import RawSurface, finish_raw_surface
+from process.figuring.readers._raw import (
+    RawSurface,
+    check_factor,
+    check_wavelength_m,
+    finish_raw_surface,
+)
 
 __all__ = ["read_metropro_dat"]
 
@@ -36,13 +42,20 @@ def read_metropro_dat(path: str | Path) -> RawSurface:
             f"{source}: magic number {shown}: not a MetroPro .dat file "
             f"(expected one of {', '.join(f'{m:#010x}' for m in MAGIC_NUMBERS)})"
         )
-    from prysm.io import read_zygo_dat
+    with warnings.catch_warnings():  # prysm 0.21 imports pkg_resources, which warns on stderr
+        warnings.simplefilter("ignore", UserWarning)
+        from prysm.io import read_zygo_dat
 
     try:
         result = read_zygo_dat(str(path))
     except (struct.error, ValueError, KeyError) as exc:
         raise MeasuredSurfaceError(f"{source}: malformed MetroPro .dat file ({exc})") from None
     meta = result["meta"]
+    # The phase is already heights (prysm applied these): a zero or negative one zeroed or
+    # inverted the map silently.
+    check_wavelength_m(float(meta["wavelength"]), source=source, key="header wavelength")
+    for name in ("scale_factor", "obliquity_factor"):
+        check_factor(meta.get(name, 1.0), source=source, key=f"header {name}")
     resolution = float(meta.get("lateral_resolution", 0.0) or 0.0)
     return finish_raw_surface(
         result["phase"] * 1e-9,

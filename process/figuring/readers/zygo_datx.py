@@ -11,13 +11,20 @@ pixel pitch of Mx files; h5py on these few keys is simpler than adapting it.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from process.figuring.exceptions import MeasuredSurfaceError
-from process.figuring.readers._raw import RawSurface, finish_raw_surface
+from process.figuring.readers._raw import (
+    RawSurface,
+    check_factor,
+    check_wavelength_m,
+    finish_raw_surface,
+    read_dataset,
+)
 
 __all__ = ["read_zygo_datx"]
 
@@ -36,6 +43,31 @@ def _text(value: object) -> str:
     return str(value)
 
 
+def _number(value: object) -> float | None:
+    """The attribute's first value as a float, None if it is not a number."""
+    try:
+        return float(np.asarray(_first(value), dtype=np.float64))
+    except (TypeError, ValueError):
+        return None
+
+
+def _pixel_m(converter: object) -> float | None:
+    """The pixel pitch of an `X Converter` (Parameters[1]) [m]; None if not calibrated.
+
+    A converter of another shape (a scalar, text) is taken as no calibration: the job's
+    `figuring.pixel_size_m` then gives the pitch.
+    """
+    if converter is None:
+        return None
+    try:
+        parameters = np.asarray(np.asarray(converter).reshape(-1)[0][-1], dtype=float)
+    except (IndexError, TypeError, ValueError, KeyError):
+        return None
+    if parameters.size < 2 or not (math.isfinite(parameters[1]) and parameters[1] > 0):
+        return None
+    return float(parameters[1])
+
+
 def read_zygo_datx(path: str | Path) -> RawSurface:
     """Read a .datx measurement, heights converted to metres."""
     import h5py  # only where an HDF5 file is read
@@ -52,27 +84,35 @@ def read_zygo_datx(path: str | Path) -> RawSurface:
                     f"{source}: no Data/Surface or Measurement/Surface: not a Zygo .datx"
                 )
             dataset = f[key]
-            data = np.asarray(dataset[()], dtype=np.float64)
+            data = read_dataset(dataset, source=source, key=key)
             attrs = dict(dataset.attrs)
-            converter = attrs.get("X Converter")
-            pixel = None
-            if converter is not None:
-                parameters = np.asarray(np.asarray(converter).reshape(-1)[0][-1], dtype=float)
-                pixel = float(parameters[1]) if parameters.size > 1 and parameters[1] > 0 else None
+            pixel = _pixel_m(attrs.get("X Converter"))
     except OSError as exc:
         raise MeasuredSurfaceError(f"{source}: not a readable HDF5 file ({exc})") from None
     unit = _text(attrs.get("Unit", ""))
     if "No Data" in attrs:
-        data[data >= float(_first(attrs["No Data"]))] = np.nan
-    if unit == "Fringes":
-        try:
-            wavelength = float(_first(attrs["Wavelength"]))
-            factor = float(_first(attrs["Interferometric Scale Factor"]))
-            obliquity = float(_first(attrs.get("Obliquity Factor", [1.0])))
-        except KeyError as exc:
+        no_data = _number(attrs["No Data"])
+        if no_data is None:
             raise MeasuredSurfaceError(
-                f"{source}: {key} Unit = 'Fringes' but no {exc.args[0]!r} attribute"
-            ) from None
+                f"{source}: {key} No Data = {attrs['No Data']!r}: must be a number"
+            )
+        data[data >= no_data] = np.nan
+    if unit == "Fringes":
+        for name in ("Wavelength", "Interferometric Scale Factor"):
+            if name not in attrs:
+                raise MeasuredSurfaceError(
+                    f"{source}: {key} Unit = 'Fringes' but no {name!r} attribute"
+                )
+        wavelength = _number(attrs["Wavelength"])
+        if wavelength is None:
+            raise MeasuredSurfaceError(
+                f"{source}: {key} Wavelength = {attrs['Wavelength']!r}: must be a number [m]"
+            )
+        check_wavelength_m(wavelength, source=source, key=f"{key} Wavelength")
+        factor, obliquity = (
+            check_factor(attrs.get(name, [1.0]), source=source, key=f"{key} {name}")
+            for name in ("Interferometric Scale Factor", "Obliquity Factor")
+        )
         scale = wavelength * factor * obliquity
         described = f"fringes of {wavelength * 1e9:.4g} nm (scale factor {factor:g})"
     elif unit in _UNITS_M:

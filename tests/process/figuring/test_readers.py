@@ -127,3 +127,83 @@ def test_our_datx_reader_agrees_with_prysms(tmp_path: Path) -> None:
         ours = read_measured_surface(tmp_path / f"{unit}.datx").heights_m
         theirs = prysm_datx(tmp_path / f"{unit}.datx")["phase"] * 1e-9
         np.testing.assert_allclose(ours, theirs, rtol=1e-12, equal_nan=True)
+
+
+def _h5(path: Path, data: object, **attrs: object) -> Path:
+    """A 4Sight-shaped file with `data` (None: a group) and the example's attributes."""
+    import h5py
+
+    defaults = {"height_units": b"wv", "wavelength": b"632.8 nm", "xpix": b"0.391 mm"}
+    with h5py.File(path, "w") as f:
+        group = f.create_group("measurement0/genraw")
+        for key, value in {**defaults, **attrs}.items():
+            group.attrs[key] = value
+        if data is None:
+            group.create_group("data")
+        else:
+            group.create_dataset("data", data=data, compression="gzip")
+    return path
+
+
+def test_4d_files_with_wrong_contents_are_named(tmp_path: Path) -> None:
+    # Each was an internal error, a vague "could not convert string to float", or accepted.
+    cases = [
+        (None, {}, r"measurement0/genraw/data is a group, not a dataset"),
+        (np.array([[b"a", b"b"], [b"c", b"d"]]), {}, r"holds \|S1: must hold real numbers"),
+        (np.ones((4, 4), complex), {}, r"holds complex128: must hold real numbers"),
+        (np.ones((4, 4), bool), {}, r"holds bool: must hold real numbers"),
+        (np.zeros((4, 4), dtype=[("a", "f4")]), {}, r"must hold real numbers"),
+        (_map(), {"wavelength": b"0 nm"}, r"wavelength = 0\.0 m: must be a wavelength in "),
+        (_map(), {"wavelength": b"-632.8 nm"}, r"wavelength = -6\.328e-07 m: must be a wave"),
+        (_map(), {"aspect": b"square"}, r"aspect = 'square': must be a number in \(0, 10\]"),
+        (_map(), {"aspect": np.float32(np.nan)}, r"aspect = 'nan': must be a number in"),
+    ]
+    for k, (data, attrs, message) in enumerate(cases):
+        path = _h5(tmp_path / f"m{k}.h5", data, **attrs)
+        with pytest.raises(MeasuredSurfaceError, match=message):
+            read_measured_surface(path)
+
+
+def test_a_compressed_map_too_big_to_read_is_refused_before_reading(tmp_path: Path) -> None:
+    from process.resources import use_memory_budget
+
+    path = _h5(tmp_path / "big.h5", np.zeros((4000, 1000), np.float32))
+    assert path.stat().st_size < 2**20  # the file's size says nothing of its 4 M pixels
+    with (
+        use_memory_budget(300 * 2**20),
+        pytest.raises(
+            MeasuredSurfaceError,
+            match=r"a map of 4,000,000 pixels would need at least .*--max-memory",
+        ),
+    ):
+        read_measured_surface(path)
+    with use_memory_budget(2**31):
+        assert read_measured_surface(path).heights_m.shape == (4000, 1000)
+
+
+def test_datx_and_dat_headers_with_wrong_values_are_named(tmp_path: Path) -> None:
+    import h5py
+
+    def datx(name: str, attribute: str, value: object, unit: str = "Fringes") -> Path:
+        path = tmp_path / name
+        write_zygo_datx(path, _map(), unit=unit)
+        with h5py.File(path, "a") as f:
+            surface = f["Data/Surface"]
+            surface[next(iter(surface))].attrs[attribute] = value
+        return path
+
+    with pytest.raises(MeasuredSurfaceError, match=r"No Data = np\.bytes_\(b'none'\): must be a"):
+        read_measured_surface(datx("a.datx", "No Data", np.bytes_(b"none"), "NanoMeters"))
+    with pytest.raises(MeasuredSurfaceError, match=r"Wavelength = -6\.328e-07 m: must be a wave"):
+        read_measured_surface(datx("b.datx", "Wavelength", np.array([-632.8e-9])))
+    with pytest.raises(MeasuredSurfaceError, match=r"Obliquity Factor = array\(\[0\.\]\): must"):
+        read_measured_surface(datx("c.datx", "Obliquity Factor", np.array([0.0])))
+    # A converter of another shape is no calibration (was IndexError, an internal error).
+    raw = read_measured_surface(datx("d.datx", "X Converter", np.float64(3.0), "NanoMeters"))
+    assert raw.pixel_size_m is None
+    write_metropro_dat(tmp_path / "z.dat", np.zeros((4, 5), int), wavelength_m=0.0)
+    with pytest.raises(MeasuredSurfaceError, match=r"header wavelength = 0\.0 m: must be a wave"):
+        read_measured_surface(tmp_path / "z.dat")
+    np.save(tmp_path / "c.npy", np.ones((4, 4), complex))
+    with pytest.raises(MeasuredSurfaceError, match=r"array of complex128: must hold real numbers"):
+        read_measured_surface(tmp_path / "c.npy")

@@ -115,3 +115,31 @@ def test_errors_name_the_file_key_and_value() -> None:
         SurfacePlacement(clear_aperture_radius_m=0.1, pixel_size_m=0)
     with pytest.raises(MeasuredSurfaceError, match=r"flip_v = 'yes'"):
         SurfacePlacement(clear_aperture_radius_m=0.1, flip_v="yes")  # type: ignore[arg-type]
+
+
+def test_a_map_in_the_wrong_unit_or_pitch_is_named() -> None:
+    # Heights in nanometres read as metres: 1e9 times the error (was refused only as "2 000
+    # TiB of memory" for its dwell); the real map is well under the bound.
+    nanometres = _raw(lambda u, v: 1e9 * _function(u, v))
+    with pytest.raises(
+        MeasuredSurfaceError,
+        match=r"t: the measured error is [0-9.e+]+ m PV .*"
+        r"at most 0\.0001 m \[m\]; is the file's unit or scale wrong",
+    ):
+        _place(nanometres)
+    assert _place(_raw(_function)).pv_m < 1e-6
+    # A pitch of 1 m from the file (a 161 m map; was accepted and run).
+    metre = RawSurface(
+        heights_m=np.zeros((ROWS, COLS)),
+        pixel_size_m=1.0,
+        file_units="m",
+        file_format="t",
+        source="t",
+    )
+    with pytest.raises(
+        MeasuredSurfaceError,
+        match=r"the file's pixel size 1\.0 m must be in "
+        r"\(0, 0\.1\] \[m\]; set figuring\.pixel_size_m",
+    ):
+        _place(metre)
+    assert _place(metre, pixel_size_m=PIXEL).pixel_size_m == PIXEL  # the job's pitch overrides
