@@ -30,6 +30,7 @@ import json
 import math
 import re
 import tomllib
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -67,8 +68,8 @@ class Parameter:
 
     key: str
     kind: str
-    values: tuple[Any, ...]
-    """grid: the values; uniform, log_uniform: (lo, hi); range: the integers."""
+    values: Sequence[Any]
+    """grid: the values; uniform, log_uniform: (lo, hi); range: the integers (a `range`)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -169,12 +170,13 @@ def _parameter(key: Any, spec: Any) -> Parameter:
         raise SweepError(f"{where}.{kind} = {values!r}: must be two finite numbers [lo, hi]")
     lo, hi = values
     if kind == "range":
-        if not all(isinstance(v, int) for v in values) or hi <= lo:
+        if not all(isinstance(v, int) for v in values) or not 0 < hi - lo < 2**63:
             raise SweepError(
-                f"{where}.range = {values!r}: must be two integers [lo, hi] with hi > lo "
-                "(the integers lo .. hi - 1)"
+                f"{where}.range = {values!r}: must be two integers [lo, hi] with hi > lo, "
+                "less than 2**63 apart (the integers lo .. hi - 1)"
             )
-        return Parameter(key, kind, tuple(range(lo, hi)))
+        # Kept as a range: [0, 10**12] as a tuple was 8 TB (out of memory before any check).
+        return Parameter(key, kind, range(lo, hi))
     if not hi > lo:
         raise SweepError(f"{where}.{kind} = {values!r}: must have hi > lo")
     if kind == "log_uniform" and not lo > 0:
@@ -184,7 +186,7 @@ def _parameter(key: Any, spec: Any) -> Parameter:
 
 def _draw(parameter: Parameter, rng: np.random.Generator) -> Any:
     if parameter.kind in ("grid", "range"):
-        return parameter.values[int(rng.integers(len(parameter.values)))]
+        return parameter.values[int(rng.integers(_count(parameter)))]
     lo, hi = parameter.values
     u = float(rng.random())
     if parameter.kind == "uniform":
@@ -192,8 +194,14 @@ def _draw(parameter: Parameter, rng: np.random.Generator) -> Any:
     return float(math.exp(math.log(lo) + (math.log(hi) - math.log(lo)) * u))
 
 
+def _count(parameter: Parameter) -> int:
+    """How many values a grid or range parameter has (len() of a range over 2**63 fails)."""
+    values = parameter.values
+    return values.stop - values.start if isinstance(values, range) else len(values)
+
+
 def _case_values(
-    parameters: tuple[Parameter, ...], cases: int | None, seed: int
+    parameters: tuple[Parameter, ...], cases: int | None, seed: int, max_cases: int
 ) -> list[dict[str, Any]]:
     if cases is None:
         for p in parameters:
@@ -202,6 +210,13 @@ def _case_values(
                     f"parameters.{p.key!r}: {p.kind} draws need [sweep] cases (the full grid "
                     "is only for grid and range parameters)"
                 )
+        total = math.prod(_count(p) for p in parameters)
+        if total > max_cases:  # counted before a case is made (10**9 of them ran out of memory)
+            sizes = " x ".join(f"{_count(p):,} ({p.key})" for p in parameters)
+            raise SweepError(
+                f"the full grid has {total:,} cases ({sizes}): more than {max_cases:,}; "
+                "narrow it, or set [sweep] cases for that many random draws"
+            )
         combos = itertools.product(*(p.values for p in parameters))
         return [dict(zip((p.key for p in parameters), combo, strict=True)) for combo in combos]
     rng = np.random.default_rng(seed)
@@ -276,9 +291,7 @@ def _build_sweep(path: Path, data: dict[str, Any], max_cases: int) -> Sweep:
     if not isinstance(table, dict) or not table:
         raise SweepError("[parameters]: missing or empty (at least one job-file key path)")
     parameters = tuple(_parameter(key, spec) for key, spec in table.items())
-    all_values = _case_values(parameters, cases, seed)
-    if len(all_values) > max_cases:
-        raise SweepError(f"the full grid has {len(all_values)} cases: more than {max_cases}")
+    all_values = _case_values(parameters, cases, seed, max_cases)
     job_hash = _sha256(job_bytes)
     built = []
     for index, values in enumerate(all_values):

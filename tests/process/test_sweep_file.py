@@ -175,3 +175,26 @@ def test_example_sweep_validates_every_case() -> None:
     assert min(h) >= -0.0005 and max(h) <= 0.0005
     assert {c.values["force.sensor.seed"] for c in sweep.cases} == set(range(20))
     assert len({c.plan_key for c in sweep.cases}) == 1  # one trajectory for all
+
+
+def test_huge_ranges_and_grids_are_counted_before_any_case_is_made(tmp_path: Path) -> None:
+    # A range of 2**32 seeds (any seed) was made a tuple (32 GB) and a 10**9-case grid was
+    # listed before the count was checked: both ran out of memory (exit 1), after a minute.
+    grid = _sweep(
+        tmp_path,
+        '[parameters]\n"force.sensor.seed" = { range = [0, 100000] }\n'
+        '"path.laps" = { range = [1, 10000] }\n',
+    )
+    with pytest.raises(
+        SweepError,
+        match=r"the full grid has 999,900,000 cases \(100,000 \(force\.sensor\.seed\) x 9,999 "
+        r"\(path\.laps\)\): more than 1,000,000; narrow it, or set \[sweep\] cases",
+    ):
+        load_sweep(grid)
+    draws = _sweep(
+        tmp_path,
+        'cases = 3\n[parameters]\n"force.sensor.seed" = { range = [0, 4294967296] }\n',
+        name="draws.toml",
+    )
+    seeds = [c.values["force.sensor.seed"] for c in load_sweep(draws).cases]
+    assert len(seeds) == 3 and all(0 <= s < 2**32 for s in seeds) and len(set(seeds)) == 3
