@@ -11,6 +11,7 @@ import numpy as np
 from force_control import (
     ForceScenario,
     ForceTrace,
+    ScenarioError,
     compute_force_error_statistics,
     compute_safety_figures,
     compute_step_metrics,
@@ -27,7 +28,12 @@ from process.report import (
 )
 from process.staged_output import StagedOutput
 
-__all__ = ["ForceRunResult", "run_force_scenario", "summarize_force_trace"]
+__all__ = [
+    "ForceRunResult",
+    "check_scenario_windows",
+    "run_force_scenario",
+    "summarize_force_trace",
+]
 
 
 @dataclass(frozen=True)
@@ -109,6 +115,38 @@ def summarize_force_trace(
     )
 
 
+def check_scenario_windows(scenario: ForceScenario) -> None:
+    """Refuse a run or a step whose figures cannot exist, before it is simulated.
+
+    The loader checks each value; these are relations between them that only the run's
+    figures need: two samples at least, and each step's window [t_s, min(end_s, duration_s))
+    holding two samples of a real step (was numpy's "zero-size array to reduction operation"
+    or "no samples in the window [300.0, inf) s", after the whole simulation).
+
+    Raises:
+        ScenarioError: Naming the key, the value and the allowed range.
+    """
+    rate = scenario.controller.rate_hz
+    least = 2.0 / rate
+    if scenario.duration_s < least:
+        raise ScenarioError(
+            f"scenario.duration_s = {scenario.duration_s!r}: shorter than two samples at the "
+            f"controller's {rate:g} Hz; must be >= {least:g} [s]"
+        )
+    for i, step in enumerate(scenario.steps):
+        end = min(step.end_s, scenario.duration_s)
+        if end - step.t_s < least:
+            raise ScenarioError(
+                f"steps[{i}].t_s = {step.t_s!r}: its window [t_s, min(end_s, "
+                f"scenario.duration_s)) = [{step.t_s:g}, {end:g}) s must hold two samples: "
+                f"t_s must be in [0, {end - least:g}] [s]"
+            )
+        if step.from_N == step.to_N:
+            raise ScenarioError(
+                f"steps[{i}]: from_N = to_N = {step.to_N!r}: must differ (no step to measure) [N]"
+            )
+
+
 def run_force_scenario(path: str | Path, out_dir: str | Path) -> ForceRunResult:
     """Load, simulate, and write force.csv, force.png and report.json into `out_dir`.
 
@@ -116,6 +154,10 @@ def run_force_scenario(path: str | Path, out_dir: str | Path) -> ForceRunResult:
         ScenarioError: The scenario file is malformed (nothing is written).
     """
     scenario = load_scenario(path)
+    try:
+        check_scenario_windows(scenario)
+    except ScenarioError as exc:
+        raise ScenarioError(f"{path}: {exc}") from exc
     start = time.perf_counter()
     trace = scenario.simulate()
     simulated = time.perf_counter() - start

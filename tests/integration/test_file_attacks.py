@@ -56,3 +56,33 @@ def test_a_ragged_csv_map_is_one_line(tmp_path: Path, capsys: pytest.CaptureFixt
     (tmp_path / "m.csv").write_text("1e-9,2e-9,3e-9\n1e-9,2e-9\n1e-9,2e-9,3e-9\n")
     job = _figuring_job(tmp_path, "m.csv", "pixel_size_m = 0.05")
     _refused(capsys, tmp_path, job, "m.csv", "not a CSV grid of numbers", "Line #2")
+
+
+SCENARIO = (ROOT / "examples" / "force" / "step_10_30.toml").read_text()
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "message"),
+    [
+        (
+            "t_s = 3.0",
+            "t_s = 300.0",
+            r"steps\[0\]\.t_s = 300\.0: its window .* \[0, 5\.998\] \[s\]",
+        ),
+        ("to_N = 30.0", "to_N = 10.0", r"steps\[0\]: from_N = to_N = 10\.0: must differ"),
+        ("duration_s = 6.0", "duration_s = 5e-324", r"scenario\.duration_s = 5e-324: shorter"),
+    ],
+)
+def test_a_scenario_whose_figures_cannot_exist_is_refused_before_it_runs(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], old: str, new: str, message: str
+) -> None:
+    # Each ran the whole simulation, then failed on numpy's "zero-size array" or "no samples in
+    # the window [300.0, inf) s": exit 2 without a key.
+    path = tmp_path / "s.toml"
+    path.write_text(SCENARIO.replace(old, new, 1))
+    out = tmp_path / "out"
+    code = polishplan(["force", str(path), "--out", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1, err
+    assert re.search(message, err[0]) and err[0].startswith("polishplan force: error: "), err
+    assert str(path) in err[0] and not out.exists()
