@@ -121,6 +121,17 @@ def _memory_budget(args: argparse.Namespace) -> int:
     return default_memory_budget() if text is None else parse_memory(text)
 
 
+def _shown(text: str) -> str:
+    """A name from a file, for the terminal, its control characters escaped.
+
+    An ESC in a job's name recoloured the terminal; a CR overwrote the line.
+    """
+    return "".join(
+        c if c.isprintable() else f"\\x{ord(c):02x}" if ord(c) < 256 else f"\\u{ord(c):04x}"
+        for c in text
+    )
+
+
 def _figure(value: float | None, spec: str) -> str:
     """A report figure, or "n/a" where it does not exist (NaN; null in report.json)."""
     return "n/a" if value is None or not math.isfinite(value) else format(value, spec)
@@ -170,7 +181,7 @@ def _command_force(args: argparse.Namespace) -> int:
     report = result.report
     stats = report.force_error_in_contact
     rows = [
-        ("scenario", report.scenario),
+        ("scenario", _shown(report.scenario)),
         ("duration", f"{report.duration_s:.3f} s at {report.rate_hz:.0f} Hz"),
         (
             "force error mean / rms / max",
@@ -260,7 +271,7 @@ def _run_locked(args: argparse.Namespace, folder: Path, budget: int) -> int:
     check_budget(estimate, budget)
     check_program_lines(job)
     check_output_room(estimate, folder)
-    print(f"polishplan run: {job.name} ({job.source})", flush=True)
+    print(f"polishplan run: {_shown(job.name)} ({_shown(job.source)})", flush=True)
     stage = {"n": 0}
     clock = {"t": time.perf_counter()}
 
@@ -309,7 +320,7 @@ def _run_locked(args: argparse.Namespace, folder: Path, budget: int) -> int:
     if program is None or scene is None:  # run_job with an output folder makes both
         raise RuntimeError("run_job made no program or preview")
     rows = [
-        ("job", f"{report.job} on the {report.workpiece}"),
+        ("job", f"{_shown(report.job)} on the {_shown(report.workpiece)}"),
         ("path length", f"{report.path_length_m:.4f} m"),
         (
             "duration",

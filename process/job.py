@@ -387,6 +387,11 @@ def load_job(path: str | Path | None = None) -> Job:
     """
     path = DEFAULT_JOB_PATH if path is None else Path(path)
     data = read_toml(path, "job", JobError)
+    if not data:  # a file truncated to nothing ran the built-in defaults as if it were a job
+        raise JobError(
+            f"{path}: empty (no table, no key): a job file holds at least one table "
+            "(docs/schema.md); `polishplan run` without a file runs the default job"
+        )
     try:
         return parse_job(data, str(path), path.parent)
     except JobError as exc:

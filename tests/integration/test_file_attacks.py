@@ -86,3 +86,25 @@ def test_a_scenario_whose_figures_cannot_exist_is_refused_before_it_runs(
     assert code == 2 and len(err) == 1, err
     assert re.search(message, err[0]) and err[0].startswith("polishplan force: error: "), err
     assert str(path) in err[0] and not out.exists()
+
+
+@pytest.mark.parametrize("text", ["", "# only a comment\n", "\n\n"])
+def test_an_empty_job_file_is_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], text: str
+) -> None:
+    # A job file truncated to nothing ran the whole default job and exited 0.
+    job = tmp_path / "job.toml"
+    job.write_text(text)
+    _refused(capsys, tmp_path, job, "job.toml: empty (no table, no key)")
+
+
+def test_control_characters_in_a_name_do_not_reach_the_terminal(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # A job named "a ESC[31m b" recoloured the terminal that ran it.
+    path = tmp_path / "s.toml"
+    path.write_text(SCENARIO.replace('name = "step_10_30"', 'name = "a\\u001b[31mb\\rc"'))
+    assert polishplan(["force", str(path), "--out", str(tmp_path / "out")]) == 0
+    out = capsys.readouterr().out
+    assert "\x1b" not in out and "\r" not in out
+    assert "a\\x1b[31mb\\x0dc" in out
