@@ -121,6 +121,17 @@ def _memory_budget(args: argparse.Namespace) -> int:
     return default_memory_budget() if text is None else parse_memory(text)
 
 
+def _shown(text: str) -> str:
+    """A name from a file, for the terminal, its control characters escaped.
+
+    An ESC in a job's name recoloured the terminal; a CR overwrote the line.
+    """
+    return "".join(
+        c if c.isprintable() else f"\\x{ord(c):02x}" if ord(c) < 256 else f"\\u{ord(c):04x}"
+        for c in text
+    )
+
+
 def _figure(value: float | None, spec: str) -> str:
     """A report figure, or "n/a" where it does not exist (NaN; null in report.json)."""
     return "n/a" if value is None or not math.isfinite(value) else format(value, spec)
@@ -170,7 +181,7 @@ def _command_force(args: argparse.Namespace) -> int:
     report = result.report
     stats = report.force_error_in_contact
     rows = [
-        ("scenario", report.scenario),
+        ("scenario", _shown(report.scenario)),
         ("duration", f"{report.duration_s:.3f} s at {report.rate_hz:.0f} Hz"),
         (
             "force error mean / rms / max",
@@ -260,7 +271,7 @@ def _run_locked(args: argparse.Namespace, folder: Path, budget: int) -> int:
     check_budget(estimate, budget)
     check_program_lines(job)
     check_output_room(estimate, folder)
-    print(f"polishplan run: {job.name} ({job.source})", flush=True)
+    print(f"polishplan run: {_shown(job.name)} ({_shown(job.source)})", flush=True)
     stage = {"n": 0}
     clock = {"t": time.perf_counter()}
 
@@ -309,7 +320,7 @@ def _run_locked(args: argparse.Namespace, folder: Path, budget: int) -> int:
     if program is None or scene is None:  # run_job with an output folder makes both
         raise RuntimeError("run_job made no program or preview")
     rows = [
-        ("job", f"{report.job} on the {report.workpiece}"),
+        ("job", f"{_shown(report.job)} on the {_shown(report.workpiece)}"),
         ("path length", f"{report.path_length_m:.4f} m"),
         (
             "duration",
@@ -448,7 +459,9 @@ def _command_check_program(args: argparse.Namespace) -> int:
                 f"{figures['peak_speed_usage']:.0%} / {figures['peak_acceleration_usage']:.0%}",
             )
         )
-        rows.append(("largest position range use", f"{max(figures['limit_usage'].values()):.0%}"))
+        if figures.get("limit_usage"):  # none where no pose has the program's leg lengths
+            usage = max(figures["limit_usage"].values())
+            rows.append(("largest position range use", f"{usage:.0%}"))
     if "max_tip_deviation_m" in figures:
         rows.append(
             ("tip deviation from the plan", f"{figures['max_tip_deviation_m'] * 1e3:.5f} mm")
@@ -482,7 +495,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _command_sweep(args)
         return _command_view(args)
     except ValueError as exc:  # every bad-input error of the packages subclasses ValueError
-        print(f"polishplan {args.command}: error: {exc}", file=sys.stderr)
+        # One line, whatever the message holds (numpy's CSV errors span lines).
+        print(f"polishplan {args.command}: error: {' '.join(str(exc).split())}", file=sys.stderr)
         return EXIT_BAD_INPUT
 
 

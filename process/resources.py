@@ -39,6 +39,7 @@ __all__ = [
     "check_budget",
     "check_input_file",
     "check_map_file",
+    "check_map_pixels",
     "check_mesh_file",
     "check_output_room",
     "check_program_lines",
@@ -102,9 +103,15 @@ MAP_MEMORY_PER_FILE_BYTE = {".csv": 4}
 """Peak memory of reading a measured map per byte of its file, a lower bound: a CSV grid
 9.1 B (numpy's genfromtxt), a .npy 2.1 B measured; binary formats (.npy, .h5, .datx, .dat:
 float32 or compressed on disk, float64 in memory) at least 1 B."""
+MAP_MEMORY_PER_PIXEL_B = 16
+"""Peak memory per pixel of reading and placing a map, a lower bound: its heights as float64
+and the placed copy (12 000 x 12 000 float32 pixels in a 1 MB gzip file read in 57 s)."""
 TRANSFER_S = 10.0
 """Approach and retract: at least this long [s] (10 s on the default job)."""
 TABLE_STEP_M = 2.5e-4
+MAX_COUNT = 10**18
+"""Counts (samples, program lines) are capped here: a job of a feed of 5e-324 m/s has an
+infinite duration, and its lower bound is still a refusal (no machine holds 1e18 samples)."""
 
 
 class ResourceError(ProcessError, ValueError):
@@ -200,6 +207,11 @@ def _figuring_duration_s(job: Any, length_m: float) -> float | None:
     return max(length_m / job.planner.feed_max_m_s, volume / rate)
 
 
+def _count(value: float) -> int:
+    """ceil(value), at most `MAX_COUNT` (an infinite or astronomic figure stays a number)."""
+    return math.ceil(min(value, MAX_COUNT))
+
+
 def estimate_job(job: Any) -> ResourceEstimate:
     """Samples, grid cells, memory and output size of `polishplan run` on `job`."""
     length = _path_length_m(job) or 0.0
@@ -209,7 +221,7 @@ def estimate_job(job: Any) -> ResourceEstimate:
     figuring_s = _figuring_duration_s(job, length)
     polish_s = length / limits.feed_m_s if figuring_s is None else figuring_s
     duration = polish_s + TRANSFER_S + rest_s
-    samples = math.ceil(duration * limits.servo_rate_hz)
+    samples = _count(duration * limits.servo_rate_hz)
     rate_text = f"x planner.servo_rate_hz = {limits.servo_rate_hz:g} Hz"
     sample_text = (
         f"{samples:,} servo samples (path {length:.4g} m / planner.feed_m_s = "
@@ -282,7 +294,7 @@ def check_program_lines(job: Any) -> None:
         feed = max(feed, job.planner.feed_max_m_s)
     longest = export.segment_rule == "longest"
     step_ms = DIALECTS[export.dialect].max_segment_ms if longest else export.segment_time_ms
-    lines = math.ceil(stretch_m / feed * 1e3 / step_ms)
+    lines = _count(stretch_m / feed * 1e3 / step_ms)
     if lines > export.lines_per_program:
         raise ResourceError(
             f"export.lines_per_program = {export.lines_per_program}: a stretch of "
@@ -427,6 +439,24 @@ def check_mesh_file(path: str | Path, key: str, error: type[ValueError] = Resour
             "decimate the mesh or raise --max-memory"
         )
     return faces
+
+
+def check_map_pixels(pixels: int, what: str, error: type[ValueError] = ResourceError) -> None:
+    """Refuse a map of `pixels` heights whose reading would exceed the memory budget in force.
+
+    For formats that store the map compressed (HDF5): the file's size says nothing then.
+
+    Raises:
+        error: With the pixel count, the figure and the budget.
+    """
+    need = BASE_MEMORY_B + pixels * MAP_MEMORY_PER_PIXEL_B
+    budget = memory_budget()
+    if need > budget:
+        raise error(
+            f"{what}: a map of {pixels:,} pixels would need at least {_size(need)} of memory "
+            f"to read and place, over the budget of {_size(budget)} (--max-memory); resample "
+            "the map or raise --max-memory"
+        )
 
 
 def check_map_file(path: str | Path, key: str, error: type[ValueError] = ResourceError) -> None:
