@@ -142,7 +142,8 @@ S_T_U = 25  # the piston's mean step per sample [m]
 S_THROWN = 26  # 1 when the last contact ended in a throw (a surface that jumped stiffer)
 S_Y_PREV = 27  # the piston position measured the sample before [m]
 S_LOADING = 28  # 1 while a first contact loads the shaped setpoint
-N_STATE = 29
+S_VENTING = 29  # 1 while a stiffening is vented (supervise_valve)
+N_STATE = 30
 
 LIFT_OFF_SHARE = 2.0
 """A contact that ends from a force of at least this times the contact threshold (to under half
@@ -226,6 +227,12 @@ BRAKE_SHARE = 0.5
 """After a throw the reference comes back to the hold at most at this share of the speed the
 viscous friction alone brakes within the distance left, (f / M) d (the approach speed at
 least): the real cylinder's exhaust cannot pull a piston back, nothing brakes it harder."""
+
+STIFFENING_RATE_N_PER_S = 1000.0
+"""A contact force above the cap that rose faster than this over the last sample, with the
+piston pushed up, is a surface that stiffened under the pad (x10 over 50 ms: 1800-4500 N/s at
+F_d 10-25 N; a surface approaching at 5 mm/s on 3e4 N/m: 150 N/s; 7 times the one-sample
+difference of 0.1 N of noise): the chamber is vented (supervise_valve)."""
 
 
 def build_supervisor_parameters(
@@ -585,11 +592,24 @@ def supervise_valve(
 
     While a first contact on a stiff surface loads (S_LOADING, module docstring) and the
     measured force is above f_d, F_cap is f_d itself: the impact is not filled on.
+
+    A surface that stiffens under the pad (the measured force above F_cap, rising faster than
+    STIFFENING_RATE_N_PER_S, the piston pushed up; not a first impact that loads) is vented,
+    F_p' <= lambda_v (0 - F_p), until the force is back under F_cap: the least the cylinder
+    can press is nothing, and the sooner it presses nothing the lower the peak (x10 over 50 ms
+    at F_d 25 N from 3e4 N/m: 53.7 / 54.5 N, now 45.3 / 46.3 N; a free mass 38.2 N).
     """
     cap = min(p[P_F_CAP], f_d + p[P_MARGIN])
     if s[S_LOADING] > 0.5 and f > f_d:
         cap = min(cap, f_d)
     bound = (p[P_CHAMBER] * v_hat + p[P_LAMBDA] * (cap - f_p_hat)) / p[P_GAIN]
+    rising = s[S_F_LAST] - s[S_F_BEFORE] > STIFFENING_RATE_N_PER_S * p[P_DT]
+    if f <= cap or s[S_CONTACT] < 0.5:
+        s[S_VENTING] = 0.0
+    elif v_hat < 0.0 and rising and s[S_LOADING] < 0.5:
+        s[S_VENTING] = 1.0
+    if s[S_VENTING] > 0.5:
+        bound = min(bound, (p[P_CHAMBER] * v_hat - p[P_VENT_RATE] * f_p_hat) / p[P_GAIN])
     s[S_CAPPED] = 1.0 if u > bound else 0.0
     if s[S_HOLDING] > 0.5:
         if p[P_VENT_RATE] > 0.0:

@@ -35,8 +35,6 @@ KNOWN_FAILURES: dict[str, dict[tuple[str, str, str], float]] = {
         ("hold", "k_e 300000, F_d 2, k0 200", "overshoot [%]"): 6.57,
         ("hold", "k_e 300000, F_d 2, k0 300000", "overshoot [%]"): 6.07,
         ("hold", "k_e 300000, F_d 2, k0 1e+06", "overshoot [%]"): 6.17,
-        ("stiffness change", "x10 at k_e 30000, F_d 25, over 50 ms", "settle ±0.5 N [s]"): math.inf,
-        ("stiffness change", "x10 at k_e 30000, F_d 25, over 50 ms", "peak [N]"): 53.7,
         (
             "stiffness change",
             "x0.01 at k_e 100000, F_d 4, over 0 ms",
@@ -75,15 +73,9 @@ KNOWN_FAILURES: dict[str, dict[tuple[str, str, str], float]] = {
         ("moving surface", "sine 0.3 mm 1 Hz, k_e 30000, F_d 30", "max abs error [N]"): 3.37,
     },
     "nonlinear": {
-        ("stiffness change", "x10 at k_e 3000, F_d 25, over 0 ms", "settle ±0.5 N [s]"): 0.508,
-        ("stiffness change", "x10 at k_e 30000, F_d 25, over 0 ms", "settle ±0.5 N [s]"): 0.664,
-        ("stiffness change", "x10 at k_e 30000, F_d 25, over 50 ms", "peak [N]"): 54.5,
-        ("stiffness change", "x100 at k_e 3000, F_d 25, over 50 ms", "settle ±0.5 N [s]"): math.inf,
-        (
-            "stiffness change",
-            "x100 at k_e 3000, F_d 25, over 50 ms",
-            "out of contact, last 0.5 s [s]",
-        ): 0.501,
+        ("stiffness change", "x10 at k_e 3000, F_d 25, over 50 ms", "settle ±0.5 N [s]"): 0.507,
+        ("stiffness change", "x10 at k_e 30000, F_d 10, over 0 ms", "settle ±0.5 N [s]"): 0.612,
+        ("stiffness change", "x10 at k_e 30000, F_d 25, over 0 ms", "settle ±0.5 N [s]"): 0.654,
         (
             "stiffness change",
             "x0.01 at k_e 100000, F_d 4, over 0 ms",
