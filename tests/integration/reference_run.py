@@ -18,7 +18,10 @@ rms 0.4525 -> 0.4540 N, peak 10.19 N); retaken in session 7 after the inner loop
 became a Kalman filter of (y, y', F_p, F_e) (only force figures and columns: polish rms
 0.4540 -> 0.4520 N, peak 10.19 -> 10.12 N); retaken in session 8 after Eq. 25's target
 floor, v_s's two rules and the secant's stiffness tracker (only force figures and columns:
-polish rms 0.4520 -> 0.4515 N, peak 10.12 -> 10.10 N).
+polish rms 0.4520 -> 0.4515 N, peak 10.12 -> 10.10 N); retaken in session 10 after the quiet
+observer gain ran from 1e4 N/m on the friction cylinder: only the retract segment's figures (its
+setpoint falls under the quiet gain's 5 N on the 2e4 N/m plate: mean 5.95411 -> 5.95425 N, peak
+9.9944 -> 9.9964 N), the final k_e_hat and the removal's last digits; the polish is identical.
 Runtimes, the job's source path and the program's hash (its header names the job file) are
 left out; every other number of report.json is kept, with every 5000th trajectory and force row.
 """
