@@ -128,7 +128,6 @@ def controller_step(
             sa[ada.S_Y_I] = y_safe  # the law's base does not run ahead of what was sent
             target = y_safe
         imp.hold_reference(si, y_safe, target)
-    contact = ss[sup.S_CONTACT] > 0.5
     inner.track_storm(pl, sl, f - sf[S_F_LAGGED], contact)
     quiet = inner.is_quiet(pl, sl, f_set, contact, ss[sup.S_K_SECANT])
     inner.observer_correct(pl, sl, y, f, ss[sup.S_HOLDING] > 0.5, quiet)
