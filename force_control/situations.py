@@ -215,6 +215,47 @@ def free_mass_peak_N(
     return float(max(force_N, *forces))
 
 
+def stiffness_change_case(
+    k_e: float, k_after: float, f_d: float, ramp_s: float
+) -> tuple[dict[str, Any], Callable[[ForceTrace], list[Target]]]:
+    """A stiffness change's scenario table and its judge (also the probes' builder).
+
+    The surface's stiffness goes from k_e to k_after [N/m] at 2 s, at once (ramp_s 0) or
+    linearly over ramp_s [s], under a hold at f_d [N]. Judged from 2 s: +-0.5 N within 0.5 s
+    (a 10x change) or 1 s (more than 50x, which must also touch through the last 0.5 s); the
+    peak under the limit where a free mass stays under it (`free_mass_peak_N`), else back under
+    it within 50 ms and staying there.
+    """
+    table = _base(5.0, k_e, f_d)
+    times = [0.0, 2.0, 2.0 + ramp_s] if ramp_s else [0.0, 2.0]
+    values = [k_e, k_e, k_after] if ramp_s else [k_e, k_after]
+    table["environment"].update(
+        stiffness_times_s=times,
+        stiffness_N_per_m=values,
+        stiffness_interpolation="linear" if ramp_s else "previous",
+    )
+    big = not 0.02 <= k_after / k_e <= 50.0
+    # Avoidable when a free mass (the least any command can press) stays under the limit: the
+    # limit must hold. Else: back under it within 50 ms.
+    avoidable = free_mass_peak_N(k_e, k_after, ramp_s, f_d) <= LIMIT_N
+
+    def judge(tr: ForceTrace) -> list[Target]:
+        t = tr.t_s
+        settle = _settle(t, tr.f_contact_N, tr.f_desired_N, 2.0, 0.5)
+        end = t >= t[-1] - 0.5
+        lost = float(np.count_nonzero(tr.f_contact_N[end] <= 0.0)) * tr.t_s[1]
+        targets = [Target("settle ±0.5 N [s]", settle, 1.0 if big else 0.5)]
+        if avoidable:
+            targets.append(Target("peak [N]", float(np.max(tr.f_contact_N)), LIMIT_N))
+        else:
+            targets.extend(_back_under(tr, 2.0))
+        if big:
+            targets.append(Target("out of contact, last 0.5 s [s]", lost, 0.0))
+        return targets
+
+    return table, judge
+
+
 def _stiffness_cases() -> list[Case]:
     cases = []
     # Stiff starts (1e5, 3e5 N/m: their 100x drops) and F_d 25 (stiffenings whose free mass
@@ -228,42 +269,42 @@ def _stiffness_cases() -> list[Case]:
                 if f_d / min(k_e, k_after) > 0.025:
                     continue
                 for ramp in (0.0, 0.05):
-                    table = _base(5.0, k_e, f_d)
-                    times = [0.0, 2.0, 2.0 + ramp] if ramp else [0.0, 2.0]
-                    values = [k_e, k_e, k_after] if ramp else [k_e, k_after]
-                    table["environment"].update(
-                        stiffness_times_s=times,
-                        stiffness_N_per_m=values,
-                        stiffness_interpolation="linear" if ramp else "previous",
-                    )
-                    big = factor in (100.0, 0.01)
-                    # Avoidable when a free mass (the least any command can press) stays under
-                    # the limit: the limit must hold. Else: back under it within 50 ms.
-                    avoidable = free_mass_peak_N(k_e, k_after, ramp, f_d) <= LIMIT_N
-
-                    def judge(
-                        tr: ForceTrace,
-                        f_d: float = f_d,
-                        big: bool = big,
-                        avoidable: bool = avoidable,
-                    ) -> list[Target]:
-                        t = tr.t_s
-                        settle = _settle(t, tr.f_contact_N, tr.f_desired_N, 2.0, 0.5)
-                        end = t >= t[-1] - 0.5
-                        lost = float(np.count_nonzero(tr.f_contact_N[end] <= 0.0)) * tr.t_s[1]
-                        targets = [Target("settle ±0.5 N [s]", settle, 1.0 if big else 0.5)]
-                        if avoidable:
-                            peak = float(np.max(tr.f_contact_N))
-                            targets.append(Target("peak [N]", peak, LIMIT_N))
-                        else:
-                            targets.extend(_back_under(tr, 2.0))
-                        if big:
-                            targets.append(Target("out of contact, last 0.5 s [s]", lost, 0.0))
-                        return targets
-
+                    table, judge = stiffness_change_case(k_e, k_after, f_d, ramp)
                     name = f"x{factor:g} at k_e {k_e:g}, F_d {f_d:g}, over {ramp * 1e3:g} ms"
                     cases.append(Case("stiffness change", name, table, judge))
     return cases
+
+
+def lift_off_case(
+    k_e: float, f_d: float, length_s: float, depth_m: float
+) -> tuple[dict[str, Any], Callable[[ForceTrace], list[Target]]]:
+    """A lift-off's scenario table and its judge (also the probes' builder).
+
+    The surface (k_e [N/m], 2 mm down) is held at f_d [N] until 2 s, leaves at once for
+    length_s [s] and comes back depth_m [m] deeper. Judged from its return: the peak at most
+    f_d + 5 N, +-0.5 N within 1 s of the re-contact; a re-contact never found is a miss.
+    """
+    end = 2.0 + length_s
+    # A deeper surface is searched for once the supervisor's hold is over.
+    searched = 2.0 + SupervisorParams().search_delay_s
+    table = _base(max(end, searched) + 4.0 if depth_m else end + 3.0, k_e, f_d)
+    y0 = 0.002
+    table["environment"].update(
+        position_times_s=[0.0, 2.0, 2.0, end, end],
+        position_m=[y0, y0, 0.05, 0.05, y0 + depth_m],
+    )
+
+    def judge(tr: ForceTrace) -> list[Target]:
+        t, f = tr.t_s, tr.f_contact_N
+        back = _first_contact(tr, end)
+        if math.isnan(back):
+            return [Target("re-contact found", 0.0, 1.0, upper=False)]
+        return [
+            Target("peak - F_d [N]", float(np.max(f[t >= end])) - f_d, 5.0),
+            Target("settle ±0.5 N [s]", _settle(t, f, tr.f_desired_N, back, 0.5), 1.0),
+        ]
+
+    return table, judge
 
 
 def _lift_off_cases() -> list[Case]:
@@ -277,31 +318,29 @@ def _lift_off_cases() -> list[Case]:
         for depth in (0.0, 0.002)
     ] + [(3.0e5, 0.02, 0.0), (3.0e5, 10.0, 0.0)]
     for k_e, length, depth in runs:
-        f_d = 10.0
-        end = 2.0 + length
-        # A deeper surface is searched for once the supervisor's hold is over.
-        searched = 2.0 + SupervisorParams().search_delay_s
-        table = _base(max(end, searched) + 4.0 if depth else end + 3.0, k_e, f_d)
-        y0 = 0.002
-        table["environment"].update(
-            position_times_s=[0.0, 2.0, 2.0, end, end],
-            position_m=[y0, y0, 0.05, 0.05, y0 + depth],
-        )
-
-        def judge(tr: ForceTrace, end: float = end, f_d: float = f_d) -> list[Target]:
-            t, f = tr.t_s, tr.f_contact_N
-            back = _first_contact(tr, end)
-            if math.isnan(back):
-                return [Target("re-contact found", 0.0, 1.0, upper=False)]
-            w = t >= end
-            return [
-                Target("peak - F_d [N]", float(np.max(f[w])) - f_d, 5.0),
-                Target("settle ±0.5 N [s]", _settle(t, f, tr.f_desired_N, back, 0.5), 1.0),
-            ]
-
+        table, judge = lift_off_case(k_e, 10.0, length, depth)
         name = f"{length:g} s at k_e {k_e:g}, back {depth * 1e3:g} mm deeper"
         cases.append(Case("lift-off", name, table, judge))
     return cases
+
+
+def moving_surface_judge(
+    bound_N: float, start_s: float, end_s: float
+) -> Callable[[ForceTrace], list[Target]]:
+    """The judge of a surface that moves from start_s to end_s [s] (also the probes').
+
+    |F - F_d| at most bound_N [N] from 0.2 s after the motion starts until it ends, and the
+    peak under the limit throughout.
+    """
+
+    def judge(tr: ForceTrace) -> list[Target]:
+        w = (tr.t_s >= start_s + 0.2) & (tr.t_s <= end_s)
+        return [
+            Target("max abs error [N]", float(np.max(np.abs(tr.force_error_N[w]))), bound_N),
+            Target("peak [N]", float(np.max(tr.f_contact_N)), LIMIT_N),
+        ]
+
+    return judge
 
 
 def _moving_cases() -> list[Case]:
@@ -320,13 +359,7 @@ def _moving_cases() -> list[Case]:
             position_interpolation="linear",
         )
 
-        def judge(tr: ForceTrace, bound: float = bound) -> list[Target]:
-            w = (tr.t_s >= 2.2) & (tr.t_s <= 4.0)
-            return [
-                Target("max abs error [N]", float(np.max(np.abs(tr.force_error_N[w]))), bound),
-                Target("peak [N]", float(np.max(tr.f_contact_N)), LIMIT_N),
-            ]
-
+        judge = moving_surface_judge(bound, 2.0, 4.0)
         what = "receding" if direction > 0 else "approaching"
         name = f"{what} {speed * 1e3:g} mm/s, k_e {k_e:g}"
         name += "" if f_d == 10.0 else f", F_d {f_d:g}"
@@ -352,13 +385,7 @@ def _wavy_cases() -> list[Case]:
             position_interpolation="linear",
         )
 
-        def judge(tr: ForceTrace) -> list[Target]:
-            w = tr.t_s >= 2.2
-            return [
-                Target("max abs error [N]", float(np.max(np.abs(tr.force_error_N[w]))), 1.0),
-                Target("peak [N]", float(np.max(tr.f_contact_N)), LIMIT_N),
-            ]
-
+        judge = moving_surface_judge(1.0, 2.0, math.inf)
         name = f"sine 0.3 mm 1 Hz, k_e {k_e:g}, F_d {f_d:g}"
         cases.append(Case("moving surface", name, table, judge))
     return cases

@@ -1,8 +1,9 @@
 """Probe issue 10's targets between and beyond the situation table's values.
 
 Each probe family builds `force_control.situations.Case`s with the table's own builders, bounds
-and judges (copied where they are closures), runs each on both plants over 5 noise seeds and
-prints the worst figure of each target with the seed that gave it; a `!` marks a miss.
+and judges (`lift_off_case`, `stiffness_change_case`, `moving_surface_judge`, ...), runs each on
+both plants over 5 noise seeds and prints the worst figure of each target with the seed that
+gave it; a `!` marks a miss.
 Misses are appended as JSON lines to $OUT when it is set.
 
 Run from a worktree: .venv/bin/python benchmarks/probes/probe_situations.py FAMILY [FAMILY ...]
@@ -23,18 +24,17 @@ import numpy as np
 from force_control.scenario import parse_scenario
 from force_control.simulation import ForceTrace
 from force_control.situations import (
-    LIMIT_N,
     Case,
     Target,
-    _back_under,
     _base,
     _first_contact,
     _hold_targets,
     _settle,
     build_scenario_table,
-    free_mass_peak_N,
+    lift_off_case,
+    moving_surface_judge,
+    stiffness_change_case,
 )
-from force_control.supervisor import SupervisorParams
 
 SEEDS = range(int(os.environ.get("SEEDS", "5")))
 PLANTS = ("stated", "nonlinear")
@@ -114,17 +114,6 @@ def hold_cases() -> list[Case]:
 # ---------------------------------------------------------------- moving surfaces
 
 
-def _moving_judge(bound: float, start: float, end: float):
-    def judge(tr: ForceTrace) -> list[Target]:
-        w = (tr.t_s >= start + 0.2) & (tr.t_s <= end)
-        return [
-            Target("max abs error [N]", float(np.max(np.abs(tr.force_error_N[w]))), bound),
-            Target("peak [N]", float(np.max(tr.f_contact_N)), LIMIT_N),
-        ]
-
-    return judge
-
-
 def _bound_for(speed: float, k_e: float) -> float:
     """The issue's bound: 1 N at <= 2 mm/s on k_e <= 3e4, else 2 N (<= 5 mm/s)."""
     return 1.0 if speed <= 0.002 + 1e-12 and k_e <= 3.0e4 else 2.0
@@ -151,7 +140,7 @@ def moving_cases() -> list[Case]:
                 )
                 what = "receding" if direction > 0 else "approaching"
                 name = f"{what} {speed * 1e3:g} mm/s, k_e {k_e:g}, F_d {f_d:g}"
-                judge = _moving_judge(_bound_for(speed, k_e), 2.0, 4.0)
+                judge = moving_surface_judge(_bound_for(speed, k_e), 2.0, 4.0)
                 cases.append(Case("moving surface", name, table, judge))
     return cases
 
@@ -180,7 +169,7 @@ def sine_cases() -> list[Case]:
                     f"sine {amp * 1e3:g} mm {freq:g} Hz (peak {peak_speed * 1e3:.2g} mm/s), "
                     f"k_e {k_e:g}, F_d {f_d:g}"
                 )
-                judge = _moving_judge(_bound_for(peak_speed, k_e), 2.0, 6.0)
+                judge = moving_surface_judge(_bound_for(peak_speed, k_e), 2.0, 6.0)
                 cases.append(Case("moving surface (sine)", name, table, judge))
     return cases
 
@@ -200,29 +189,7 @@ def liftoff_cases() -> list[Case]:
                 for f_d in f_list:
                     if (0.002 + depth) + f_d / k_e > 0.025:
                         continue
-                    end = 2.0 + length
-                    searched = 2.0 + SupervisorParams().search_delay_s
-                    duration = max(end, searched) + 4.0 if depth else end + 3.0
-                    table = _base(duration, k_e, f_d)
-                    y0 = 0.002
-                    table["environment"].update(
-                        position_times_s=[0.0, 2.0, 2.0, end, end],
-                        position_m=[y0, y0, 0.05, 0.05, y0 + depth],
-                    )
-
-                    def judge(tr: ForceTrace, end: float = end, f_d: float = f_d) -> list[Target]:
-                        t, f = tr.t_s, tr.f_contact_N
-                        back = _first_contact(tr, end)
-                        if math.isnan(back):
-                            return [Target("re-contact found", 0.0, 1.0, upper=False)]
-                        w = t >= end
-                        return [
-                            Target("peak - F_d [N]", float(np.max(f[w])) - f_d, 5.0),
-                            Target(
-                                "settle ±0.5 N [s]", _settle(t, f, tr.f_desired_N, back, 0.5), 1.0
-                            ),
-                        ]
-
+                    table, judge = lift_off_case(k_e, f_d, length, depth)
                     name = (
                         f"{length:g} s at k_e {k_e:g}, F_d {f_d:g}, back {depth * 1e3:g} mm deeper"
                     )
@@ -234,7 +201,7 @@ def liftoff_cases() -> list[Case]:
 
 
 def stiffness_cases() -> list[Case]:
-    """10x / 100x changes from stiffnesses and setpoints not in the table (its judge, copied)."""
+    """10x / 100x changes from stiffnesses and setpoints not in the table (its builder)."""
     cases = []
     pairs = (
         [tuple(float(v) for v in p.split(">")) for p in os.environ["PAIRS"].split(",")]
@@ -266,33 +233,7 @@ def stiffness_cases() -> list[Case]:
             if f_d / min(k_e, k_after) > 0.025:
                 continue
             for ramp in (0.0, 0.05):
-                table = _base(5.0, k_e, f_d)
-                times = [0.0, 2.0, 2.0 + ramp] if ramp else [0.0, 2.0]
-                values = [k_e, k_e, k_after] if ramp else [k_e, k_after]
-                table["environment"].update(
-                    stiffness_times_s=times,
-                    stiffness_N_per_m=values,
-                    stiffness_interpolation="linear" if ramp else "previous",
-                )
-                big = factor > 50.0 or factor < 0.02
-                avoidable = free_mass_peak_N(k_e, k_after, ramp, f_d) <= LIMIT_N
-
-                def judge(
-                    tr: ForceTrace, f_d: float = f_d, big: bool = big, avoidable: bool = avoidable
-                ) -> list[Target]:
-                    t = tr.t_s
-                    settle = _settle(t, tr.f_contact_N, tr.f_desired_N, 2.0, 0.5)
-                    end = t >= t[-1] - 0.5
-                    lost = float(np.count_nonzero(tr.f_contact_N[end] <= 0.0)) * tr.t_s[1]
-                    targets = [Target("settle ±0.5 N [s]", settle, 1.0 if big else 0.5)]
-                    if avoidable:
-                        targets.append(Target("peak [N]", float(np.max(tr.f_contact_N)), LIMIT_N))
-                    else:
-                        targets.extend(_back_under(tr, 2.0))
-                    if big:
-                        targets.append(Target("out of contact, last 0.5 s [s]", lost, 0.0))
-                    return targets
-
+                table, judge = stiffness_change_case(k_e, k_after, f_d, ramp)
                 name = f"{k_e:g} -> {k_after:g} (x{factor:g}), F_d {f_d:g}, over {ramp * 1e3:g} ms"
                 cases.append(Case("stiffness change", name, table, judge))
     return cases
@@ -391,26 +332,7 @@ def graze_cases() -> list[Case]:
             for frac in (0.3, 0.7, 0.9, 0.97, 1.0, 1.02):
                 f_d = 10.0
                 depth = frac * f_d / k_e
-                end = 2.0 + length
-                searched = 2.0 + SupervisorParams().search_delay_s
-                table = _base(max(end, searched) + 4.0, k_e, f_d)
-                y0 = 0.002
-                table["environment"].update(
-                    position_times_s=[0.0, 2.0, 2.0, end, end],
-                    position_m=[y0, y0, 0.05, 0.05, y0 + depth],
-                )
-
-                def judge(tr: ForceTrace, end: float = end, f_d: float = f_d) -> list[Target]:
-                    t, f = tr.t_s, tr.f_contact_N
-                    back = _first_contact(tr, end)
-                    if math.isnan(back):
-                        return [Target("re-contact found", 0.0, 1.0, upper=False)]
-                    w = t >= end
-                    return [
-                        Target("peak - F_d [N]", float(np.max(f[w])) - f_d, 5.0),
-                        Target("settle ±0.5 N [s]", _settle(t, f, tr.f_desired_N, back, 0.5), 1.0),
-                    ]
-
+                table, judge = lift_off_case(k_e, f_d, length, depth)
                 name = (
                     f"{length:g} s at k_e {k_e:g}, F_d {f_d:g}, back {depth * 1e3:.4g} mm deeper "
                     f"({frac:g} x F_d/k_e)"
@@ -434,7 +356,9 @@ def recede_map_cases() -> list[Case]:
                     position_interpolation="linear",
                 )
                 name = f"receding {speed * 1e3:g} mm/s, k_e {k_e:g}, F_d {f_d:g}"
-                cases.append(Case("moving surface", name, table, _moving_judge(1.0, 2.0, 4.0)))
+                cases.append(
+                    Case("moving surface", name, table, moving_surface_judge(1.0, 2.0, 4.0))
+                )
     return cases
 
 
@@ -515,6 +439,9 @@ FAMILIES = {
 
 if __name__ == "__main__":
     only = os.environ.get("ONLY", "")
+    unknown = [family for family in sys.argv[1:] if family not in FAMILIES]
+    if unknown or len(sys.argv) < 2:
+        sys.exit(f"families: {', '.join(FAMILIES)} (got {', '.join(unknown) or 'none'})")
     for family in sys.argv[1:]:
         start = time.time()
         cases = [c for c in FAMILIES[family]() if only in c.name]
