@@ -61,7 +61,8 @@ def run(cases: list[Case], family: str) -> None:
                     worse = old is None or (
                         target.value > old[0].value if target.upper else target.value < old[0].value
                     )
-                    if worse or (math.isnan(target.value) and not math.isnan(old[0].value)):
+                    nan = old is not None and math.isnan(target.value) > math.isnan(old[0].value)
+                    if worse or nan:
                         worst[target.name] = (target, seed)
             figures = "; ".join(
                 f"{t.name} {t.value:.3g}{'' if t.met else ' !'} (s{s})" for t, s in worst.values()
