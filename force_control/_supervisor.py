@@ -182,6 +182,10 @@ TRACK_JUMP_N = 1.0
 """... if the force also stands this far [N] from its low-pass (10x the noise's rms): noise alone
 passed the gate a few times a second. Taken by the surface term, and, with the piston still and
 the force falling, as a softer surface."""
+RAISE_RATIO = 2.0
+"""The tracked stiffness raises the secant only when its lower bound is this many times stiffer:
+the loop rings from about 3x, and after a x0.1 ramp over 50 ms the tracker still held 9800 +-
+2300 N/m on 3500 N/m (raised, the force settled in 0.68 s instead of 0.40 s)."""
 TRACK_SHARE = 0.25
 """The tracked stiffness bounds softer readings once its standard deviation is under this share
 of it."""
@@ -382,6 +386,24 @@ def tracked_stiffness(s: np.ndarray) -> float:
 
 
 @njit(inline=True)
+def raise_to_tracked(p: np.ndarray, s: np.ndarray) -> None:
+    """Raise the secant to the tracked stiffness's lower bound when that is stiffer.
+
+    A surface that stiffens slowly under a held force (a pad crossing from board onto
+    aluminium over 2 s) changes the force by less than a re-measure's step: the secant stays
+    at the soft surface's, the law's gain grows with k / k_s, and the loop rings from about
+    3x (3000 -> 20000 N/m over 1.9 s at F_d 10: 4.0 / 2.7 N, linear / nonlinear). The tracker
+    learns k from the piston's own motion, and a stiffer k_s only slows the loop: it may
+    raise the secant, never lower it.
+    """
+    k_t = tracked_stiffness(s)
+    if k_t > 0.0:
+        low = k_t - TRACK_BOUND_SD * math.sqrt(s[S_T_P_KK])
+        if low > RAISE_RATIO * s[S_K_SECANT]:
+            s[S_K_SECANT] = min(low, p[P_K_HIGH])
+
+
+@njit(inline=True)
 def observe_contact(p: np.ndarray, s: np.ndarray, f: float, y: float) -> bool:
     """Update the contact bookkeeping from the measured force f [N]; True at contact onset."""
     # Hysteresis: contact begins above the threshold and ends below half of it, so that the
@@ -456,6 +478,8 @@ def observe_contact(p: np.ndarray, s: np.ndarray, f: float, y: float) -> bool:
                 k_new = max(k_new, min(k_t - TRACK_BOUND_SD * math.sqrt(s[S_T_P_KK]), k_s))
             s[S_K_SECANT] = min(max(k_new, p[P_K_LOW]), p[P_K_HIGH])
             s[S_Y_ONSET], s[S_F_ONSET] = y, f
+        if was_set and not onset:
+            raise_to_tracked(p, s)
     elif s[S_T_LOST] >= 0.0:
         if s[S_CONTACT] > 0.5:
             s[S_F_MEAN] = 0.0  # the mean counts from the loss

@@ -70,7 +70,7 @@ KNOWN_FAILURES: dict[str, dict[tuple[str, str, str], float]] = {
         ("moving surface", "approaching 2 mm/s, k_e 30000, F_d 40", "max abs error [N]"): 2.52,
         ("moving surface", "approaching 5 mm/s, k_e 30000, F_d 2", "max abs error [N]"): 5.33,
         ("moving surface", "sine 0.3 mm 1 Hz, k_e 30000, F_d 10", "max abs error [N]"): 1.34,
-        ("moving surface", "sine 0.3 mm 1 Hz, k_e 30000, F_d 30", "max abs error [N]"): 3.37,
+        ("moving surface", "sine 0.3 mm 1 Hz, k_e 30000, F_d 30", "max abs error [N]"): 1.35,
     },
     "nonlinear": {
         ("stiffness change", "x10 at k_e 3000, F_d 25, over 50 ms", "settle ±0.5 N [s]"): 0.507,
@@ -109,11 +109,10 @@ KNOWN_FAILURES: dict[str, dict[tuple[str, str, str], float]] = {
         ("moving surface", "receding 2 mm/s, k_e 30000, F_d 2", "max abs error [N]"): 2,
         ("moving surface", "approaching 2 mm/s, k_e 30000, F_d 2", "max abs error [N]"): 5.09,
         ("moving surface", "approaching 2 mm/s, k_e 30000, F_d 40", "max abs error [N]"): 4.42,
-        ("moving surface", "receding 5 mm/s, k_e 30000, F_d 40", "max abs error [N]"): 3.54,
         ("moving surface", "approaching 5 mm/s, k_e 30000, F_d 40", "max abs error [N]"): 2.37,
-        ("moving surface", "sine 0.3 mm 1 Hz, k_e 30000, F_d 3", "max abs error [N]"): 3.59,
-        ("moving surface", "sine 0.3 mm 1 Hz, k_e 30000, F_d 10", "max abs error [N]"): 1.91,
-        ("moving surface", "sine 0.3 mm 1 Hz, k_e 30000, F_d 30", "max abs error [N]"): 3.58,
+        ("moving surface", "sine 0.3 mm 1 Hz, k_e 30000, F_d 3", "max abs error [N]"): 4.53,
+        ("moving surface", "sine 0.3 mm 1 Hz, k_e 30000, F_d 10", "max abs error [N]"): 1.82,
+        ("moving surface", "sine 0.3 mm 1 Hz, k_e 30000, F_d 30", "max abs error [N]"): 3.6,
         ("sensor", "sample_rate_hz 250, k_e 300000", "overshoot [%]"): 6.62,
     },
 }
