@@ -143,7 +143,8 @@ S_THROWN = 26  # 1 when the last contact ended in a throw (a surface that jumped
 S_Y_PREV = 27  # the piston position measured the sample before [m]
 S_LOADING = 28  # 1 while a first contact loads the shaped setpoint
 S_VENTING = 29  # 1 while a stiffening is vented (supervise_valve)
-N_STATE = 30
+S_T_SOFTER = 30  # time since the secant was last lowered in this contact [s]
+N_STATE = 31
 
 LIFT_OFF_SHARE = 2.0
 """A contact that ends from a force of at least this times the contact threshold (to under half
@@ -182,10 +183,15 @@ TRACK_JUMP_N = 1.0
 """... if the force also stands this far [N] from its low-pass (10x the noise's rms): noise alone
 passed the gate a few times a second. Taken by the surface term, and, with the piston still and
 the force falling, as a softer surface."""
-RAISE_RATIO = 2.0
-"""The tracked stiffness raises the secant only when its lower bound is this many times stiffer:
-the loop rings from about 3x, and after a x0.1 ramp over 50 ms the tracker still held 9800 +-
-2300 N/m on 3500 N/m (raised, the force settled in 0.68 s instead of 0.40 s)."""
+RAISE_RATIO = 1.3
+"""The tracked stiffness raises the secant only when its lower bound is this many times stiffer
+(the loop rings from about 3x; a margin, so that it does not chatter) ..."""
+RAISE_HOLDOFF_S = 1.0
+"""... and not within this time [s] of the onset or of a softer reading: the tracker's estimate
+is older than the reading (after a x0.1 ramp over 50 ms it still held 9800 +- 2300 N/m on
+3500 N/m; raised, the force settled in 0.68 s instead of 0.40 s). Without the wait a 2x bound
+was needed, and it held the secant at half the truth on the board/aluminium crossings (a 2 N
+ringing that the raise left)."""
 TRACK_SHARE = 0.25
 """The tracked stiffness bounds softer readings once its standard deviation is under this share
 of it."""
@@ -316,6 +322,7 @@ def reset_supervisor(p: np.ndarray, s: np.ndarray, y0: float) -> None:
     s[S_T_LOST] = -1.0
     s[S_Y_FREE] = y0
     s[S_Y_PREV] = y0
+    s[S_T_SOFTER] = math.inf
 
 
 @njit(inline=True)
@@ -391,13 +398,13 @@ def raise_to_tracked(p: np.ndarray, s: np.ndarray) -> None:
 
     A surface that stiffens slowly under a held force (a pad crossing from board onto
     aluminium over 2 s) changes the force by less than a re-measure's step: the secant stays
-    at the soft surface's, the law's gain grows with k / k_s, and the loop rings from about
-    3x (3000 -> 20000 N/m over 1.9 s at F_d 10: 4.0 / 2.7 N, linear / nonlinear). The tracker
-    learns k from the piston's own motion, and a stiffer k_s only slows the loop: it may
-    raise the secant, never lower it.
+    at the soft surface's, the law's gain grows with k / k_s, and the loop rings from 2-3x
+    (3000 -> 20000 N/m over 2 s at F_d 10: 3.6 / 2.9 N, linear / nonlinear; 1.1 / 1.3 N
+    raised). The tracker learns k from the piston's own motion (the ringing is such motion),
+    and a stiffer k_s only slows the loop: it may raise the secant, never lower it.
     """
     k_t = tracked_stiffness(s)
-    if k_t > 0.0:
+    if k_t > 0.0 and s[S_T_SOFTER] >= RAISE_HOLDOFF_S:
         low = k_t - TRACK_BOUND_SD * math.sqrt(s[S_T_P_KK])
         if low > RAISE_RATIO * s[S_K_SECANT]:
             s[S_K_SECANT] = min(low, p[P_K_HIGH])
@@ -443,6 +450,7 @@ def observe_contact(p: np.ndarray, s: np.ndarray, f: float, y: float) -> bool:
         dy = y - s[S_Y_ONSET]
         df = f - s[S_F_ONSET]
         was_set = s[S_SECANT_SET] > 0.5  # measured before in this contact
+        k_before = s[S_K_SECANT]
         step = 2.0 if was_set else 0.5
         k_s = s[S_K_SECANT]
         if jump and df < 0.0 and was_set:
@@ -478,6 +486,10 @@ def observe_contact(p: np.ndarray, s: np.ndarray, f: float, y: float) -> bool:
                 k_new = max(k_new, min(k_t - TRACK_BOUND_SD * math.sqrt(s[S_T_P_KK]), k_s))
             s[S_K_SECANT] = min(max(k_new, p[P_K_LOW]), p[P_K_HIGH])
             s[S_Y_ONSET], s[S_F_ONSET] = y, f
+        if onset or s[S_K_SECANT] < k_before:
+            s[S_T_SOFTER] = 0.0
+        else:
+            s[S_T_SOFTER] += p[P_DT]
         if was_set and not onset:
             raise_to_tracked(p, s)
     elif s[S_T_LOST] >= 0.0:

@@ -275,6 +275,48 @@ def _stiffness_cases() -> list[Case]:
     return cases
 
 
+def _ramp_cases() -> list[Case]:
+    """A stiffness that changes slowly under the pad: the pad crossing onto another material.
+
+    The board/aluminium job's crossings (3000 <-> 20000 N/m over 1.9 s) and two more 10x pairs,
+    linearly over 2 s from t = 2 s, under a hold. Judged as that job is: within 2 N while the
+    stiffness changes (and 0.1 s after), within 1 N after, the peak under the limit. A ramp is
+    a moving surface in disguise: the piston must follow y = F / k, at F k' / k^2 (10 mm/s at
+    the soft end of 3000 -> 20000 at F_d 10 N).
+    """
+    cases = []
+    runs = [
+        (k_a, k_b, f_d)
+        for (k_a, k_b), f_d in itertools.product(
+            ((3000.0, 20000.0), (3000.0, 3.0e4), (1.0e4, 1.0e5)), (10.0, 25.0)
+        )
+        if f_d == 10.0 or k_a >= 1.0e4
+    ]
+    for k_a, k_b, f_d in runs:
+        for k_from, k_to in ((k_a, k_b), (k_b, k_a)):
+            table = _base(5.5, k_from, f_d)
+            table["environment"].update(
+                stiffness_times_s=[0.0, 2.0, 4.0],
+                stiffness_N_per_m=[k_from, k_from, k_to],
+                stiffness_interpolation="linear",
+            )
+
+            def judge(tr: ForceTrace) -> list[Target]:
+                t, error = tr.t_s, np.abs(tr.force_error_N)
+                changing = (t >= 2.0) & (t <= 4.1)
+                return [
+                    Target(
+                        "max abs error while it changes [N]", float(np.max(error[changing])), 2.0
+                    ),
+                    Target("max abs error after [N]", float(np.max(error[t > 4.1])), 1.0),
+                    Target("peak [N]", float(np.max(tr.f_contact_N)), LIMIT_N),
+                ]
+
+            name = f"{k_from:g} -> {k_to:g} N/m over 2 s, F_d {f_d:g}"
+            cases.append(Case("stiffness ramp", name, table, judge))
+    return cases
+
+
 def lift_off_case(
     k_e: float, f_d: float, length_s: float, depth_m: float
 ) -> tuple[dict[str, Any], Callable[[ForceTrace], list[Target]]]:
@@ -468,6 +510,7 @@ def build_cases() -> list[Case]:
         *_step_cases(),
         *_tracking_cases(),
         *_stiffness_cases(),
+        *_ramp_cases(),
         *_lift_off_cases(),
         *_moving_cases(),
         *_sensor_cases(),
