@@ -15,7 +15,8 @@ never the law's estimates k_e_hat, y_e_hat. Two hooks:
   the stiffest surface then peaks at half the setpoint) until a first touch is over; it stops
   while the piston lags by `lead`; after a loss of contact it holds the last position in
   contact (creeping impact margin / k_max deeper; after a lift-off not at all) for
-  `search_delay`, then searches at most `search_extension` beyond it; a piston more than
+  `search_delay`, then searches at most `search_extension` beyond it; a pad found still
+  touching under the threshold (`detect_touch`) ends the hold at once; a piston more than
   `lead` behind the reference (thrown off) restarts it from where it is, and after a throw
   the reference comes back to the hold no faster than the viscous friction could brake;
 - in contact it deepens at most at the contact speed and retreats at most four times as
@@ -108,7 +109,10 @@ P_TRACK_U_ALPHA = 33  # that mean's low-pass coefficient per sample
 P_BRAKE_RATE = 34  # f / M: the rate at which the viscous friction alone stops the piston [1/s]
 P_THROW_SPEED = 35  # a piston going up faster than this is thrown: full exhaust (0: off) [m/s]
 P_LOAD_K = 36  # a first contact met at least this stiff is loaded under the cap (0: never) [N/m]
-N_PARAMS = 37
+P_TOUCH_DRIFT_N = 37  # the touch test's reference: half the lightest touch it is for [N]
+P_TOUCH_ALARM_N = 38  # ... and its alarm on the cumulative sum [N per sample, summed]
+P_TOUCH_SKIP_S = 39  # ... which counts from this long after the loss [s]
+N_PARAMS = 40
 
 TOUCH_TIME_S = 0.05
 """Time constant of the mean force out of contact; it counts from twice this after the loss."""
@@ -123,7 +127,7 @@ S_Y_R = 6  # last reference sent [m]
 S_K_SECANT = 7  # measured secant stiffness [N/m]
 S_SECANT_SET = 8  # 1 once measured in the present contact
 S_CAPPED = 9  # 1 when the last valve command was cut by the force cap
-S_F_MEAN = 10  # mean force since the contact was lost [N]
+S_F_MEAN = 10  # before the first contact: mean force [N]
 S_Y_BEFORE = 11  # piston position and force of the sample before the last in contact
 S_F_BEFORE = 12
 S_F_LAST = 13  # force at S_Y_LAST [N]
@@ -143,7 +147,9 @@ S_THROWN = 26  # 1 when the last contact ended in a throw (a surface that jumped
 S_Y_PREV = 27  # the piston position measured the sample before [m]
 S_LOADING = 28  # 1 while a first contact loads the shaped setpoint
 S_VENTING = 29  # 1 while a stiffening is vented (supervise_valve)
-N_STATE = 30
+S_TOUCH_SUM = 30  # the touch test's cumulative sum since the loss (`detect_touch`) [N]
+S_TOUCHING = 31  # 1 once it found the pad still touching (until the next contact)
+N_STATE = 32
 
 LIFT_OFF_SHARE = 2.0
 """A contact that ends from a force of at least this times the contact threshold (to under half
@@ -228,6 +234,20 @@ BRAKE_SHARE = 0.5
 viscous friction alone brakes within the distance left, (f / M) d (the approach speed at
 least): the real cylinder's exhaust cannot pull a piston back, nothing brakes it harder."""
 
+TOUCH_LIGHTEST_N = 0.02
+"""The lightest touch the touch test is for [N]: a surface 100x softer at F_d 2 N (the pad,
+still, then presses it with F_d / 100). Its reference is half of it."""
+TOUCH_FALSE_ALARM = 16.0
+"""The touch test's alarm h on its sum is this times sigma^2 / (2 kappa) (sigma the force noise
+per sample, kappa the reference): with nothing touching it alarms once per ~exp(16) / (2
+(kappa / sigma)^2) samples (Siegmund), 4e8 at 0.1 N of noise: 2e-5 per 10 s hold, where a false
+alarm sends the piston deeper under a surface that comes back. It finds 0.04 N in ~0.27 s,
+0.1 N in 0.09 s, 0.3 N in 0.03 s."""
+TOUCH_SKIP_S = 0.01
+"""The touch test counts from this long after the loss (and 7 of the sensor's lags): the
+force's own fall (a low-passed sensor's tail) is not a touch."""
+TOUCH_SKIP_LAGS = 7.0
+
 STIFFENING_RATE_N_PER_S = 1000.0
 """A contact force above the cap that rose faster than this over the last sample, with the
 piston pushed up, is a surface that stiffened under the pad (x10 over 50 ms: 1800-4500 N/s at
@@ -299,7 +319,24 @@ def build_supervisor_parameters(
         noise = THROW_NOISE_SD * position_noise_rms_m / dt_s
         p[P_THROW_SPEED] = max(sup.throw_speed_m_s, retreat, noise)
     p[P_LOAD_K] = model.mass_kg * (IMPACT_SHAPE_RATIO * setpoint_bandwidth_rad_s) ** 2
+    build_touch_test(p, dt_s, sensor_lag, force_noise_rms_N)
     return p
+
+
+def build_touch_test(p: np.ndarray, dt_s: float, sensor_lag: float, noise_rms_N: float) -> None:
+    """The touch test's reference, alarm and start into p (`detect_touch`).
+
+    The sensor's lag (first-order coefficient per sample, 1: none) makes the samples'
+    noise correlated: the sum's variance grows by 1 + 2 lag / dt (exact for a reading held
+    over several samples, a bound for a low-pass, whose mean keeps the white noise's variance).
+    """
+    lag_s = 0.0 if sensor_lag >= 1.0 else -dt_s / math.log1p(-sensor_lag)
+    sigma = max(noise_rms_N, TRACK_NOISE_FLOOR_N)
+    variance = sigma * sigma * (1.0 + 2.0 * lag_s / dt_s)
+    drift = 0.5 * TOUCH_LIGHTEST_N
+    p[P_TOUCH_DRIFT_N] = drift
+    p[P_TOUCH_ALARM_N] = TOUCH_FALSE_ALARM * variance / (2.0 * drift)
+    p[P_TOUCH_SKIP_S] = TOUCH_SKIP_S + TOUCH_SKIP_LAGS * lag_s
 
 
 @njit(inline=True)
@@ -382,6 +419,23 @@ def tracked_stiffness(s: np.ndarray) -> float:
 
 
 @njit(inline=True)
+def detect_touch(p: np.ndarray, s: np.ndarray, f: float) -> None:
+    """Out of contact: does the pad still touch a surface, under the contact threshold?
+
+    A one-sided CUSUM of the measured force f [N] against 0, S <- max(0, S + f - kappa),
+    alarm at S > h (TOUCH_LIGHTEST_N, TOUCH_FALSE_ALARM), latched until the next contact: a
+    surface that went 100x softer under the still pad is pressed with F_d / 100 (0.02-0.1 N,
+    under 0.1 N of noise), one that comes back grazing the held pad with a few percent of F_d;
+    both are there, and the hold after a loss (for a surface that left) only waited.
+    """
+    if s[S_T_LOST] < p[P_TOUCH_SKIP_S]:
+        return
+    s[S_TOUCH_SUM] = max(0.0, s[S_TOUCH_SUM] + f - p[P_TOUCH_DRIFT_N])
+    if s[S_TOUCH_SUM] > p[P_TOUCH_ALARM_N]:
+        s[S_TOUCHING] = 1.0
+
+
+@njit(inline=True)
 def observe_contact(p: np.ndarray, s: np.ndarray, f: float, y: float) -> bool:
     """Update the contact bookkeeping from the measured force f [N]; True at contact onset."""
     # Hysteresis: contact begins above the threshold and ends below half of it, so that the
@@ -458,7 +512,7 @@ def observe_contact(p: np.ndarray, s: np.ndarray, f: float, y: float) -> bool:
             s[S_Y_ONSET], s[S_F_ONSET] = y, f
     elif s[S_T_LOST] >= 0.0:
         if s[S_CONTACT] > 0.5:
-            s[S_F_MEAN] = 0.0  # the mean counts from the loss
+            s[S_TOUCH_SUM], s[S_TOUCHING] = 0.0, 0.0  # the touch test counts from the loss
             df = s[S_F_BEFORE] - s[S_F_LAST]
             dy = s[S_Y_BEFORE] - s[S_Y_LAST]
             thrown = df > EXTRAPOLATE_N and dy > 0.0
@@ -473,7 +527,7 @@ def observe_contact(p: np.ndarray, s: np.ndarray, f: float, y: float) -> bool:
                 zero = s[S_Y_LAST] - s[S_F_LAST] * dy / df
                 zero += p[P_MARGIN] * dy / df  # pressed by the margin at the last two's stiffness
                 s[S_Y_LAST] = min(s[S_Y_LAST], max(zero, p[P_Y_MIN]))
-        s[S_F_MEAN] += p[P_TOUCH_ALPHA] * (f - s[S_F_MEAN])
+        detect_touch(p, s, f)
         s[S_T_LOST] += p[P_DT]
     s[S_CONTACT] = 1.0 if contact else 0.0
     return onset
@@ -527,7 +581,7 @@ def supervise_reference(
                 speed = max(speed, min(p[P_FREE_SPEED], BRAKE_SHARE * p[P_BRAKE_RATE] * left))
         top = min(previous + speed * p[P_DT], max(y + p[P_LEAD], previous))
         if s[S_EVER] > 0.5:
-            touching = s[S_F_MEAN] > p[P_TOUCH_N] and s[S_T_LOST] > 2.0 * TOUCH_TIME_S
+            touching = s[S_TOUCHING] > 0.5
             if s[S_T_LOST] < p[P_SEARCH_DELAY] and not touching:
                 # Hold where the contact was lost, creeping only as deep as the stiffest
                 # surface of the range can take within the impact margin; after a lift-off

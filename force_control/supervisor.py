@@ -45,15 +45,16 @@ class SupervisorParams:
         this long before searching deeper: a surface that comes back where it was under a
         tool that went on searching meets it deep, faster than anything can move (10 s: the
         longest lift-off issue 10 asks for; a tool 20 mm deep meets a 1e5 N/m surface with
-        2000 N). While the mean force since the loss stays above `touch_N` the pad still
-        touches (a softer surface, not a lift-off) and the search starts at once [s].
+        2000 N). Once the touch test (a CUSUM of the force since the loss, `_supervisor.
+        detect_touch`) finds the pad still touching (a softer surface, a surface back under
+        the held pad), the search starts at once [s].
     search_extension_m: The search extends at most this far beyond the last position in
         contact; None: to the end of the stroke [m].
     force_rate_bound_1_per_s: lambda of F_p' <= lambda (F_cap - F_p) [1/s].
     guard_N: F_cap = force_limit_N - guard_N: the pressure force is held under it, so that
         the noise and the friction about it stay under the limit [N].
-    touch_N: Out of contact, a mean force (50 ms time constant, from 0.1 s after the loss)
-        above this means the pad still touches a surface [N].
+    touch_N: Before the first contact, a mean force (50 ms time constant) above this means
+        the pad rests on a soft surface: the approach speed is no longer scaled down [N].
     contact_speed_m_s: In contact the reference deepens at most this fast, and retreats at
         most four times as fast (a soft surface needs centimetres; the position loop takes
         them as a ramp, not as a step) [m/s].

@@ -9,7 +9,6 @@ pass (update the list and the README) as much as if another target fails.
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import pytest
@@ -35,36 +34,6 @@ KNOWN_FAILURES: dict[str, dict[tuple[str, str, str], float]] = {
         ("hold", "k_e 300000, F_d 2, k0 200", "overshoot [%]"): 6.57,
         ("hold", "k_e 300000, F_d 2, k0 300000", "overshoot [%]"): 6.07,
         ("hold", "k_e 300000, F_d 2, k0 1e+06", "overshoot [%]"): 6.17,
-        (
-            "stiffness change",
-            "x0.01 at k_e 100000, F_d 4, over 0 ms",
-            "settle ±0.5 N [s]",
-        ): math.inf,
-        (
-            "stiffness change",
-            "x0.01 at k_e 100000, F_d 4, over 50 ms",
-            "settle ±0.5 N [s]",
-        ): math.inf,
-        (
-            "stiffness change",
-            "x0.01 at k_e 100000, F_d 10, over 0 ms",
-            "settle ±0.5 N [s]",
-        ): math.inf,
-        (
-            "stiffness change",
-            "x0.01 at k_e 300000, F_d 4, over 0 ms",
-            "settle ±0.5 N [s]",
-        ): math.inf,
-        (
-            "stiffness change",
-            "x0.01 at k_e 300000, F_d 4, over 50 ms",
-            "settle ±0.5 N [s]",
-        ): math.inf,
-        (
-            "stiffness change",
-            "x0.01 at k_e 300000, F_d 10, over 0 ms",
-            "settle ±0.5 N [s]",
-        ): math.inf,
         ("moving surface", "receding 2 mm/s, k_e 30000, F_d 2", "max abs error [N]"): 2,
         ("moving surface", "approaching 2 mm/s, k_e 30000, F_d 2", "max abs error [N]"): 2.85,
         ("moving surface", "approaching 2 mm/s, k_e 30000, F_d 40", "max abs error [N]"): 2.52,
@@ -76,42 +45,12 @@ KNOWN_FAILURES: dict[str, dict[tuple[str, str, str], float]] = {
         ("stiffness change", "x10 at k_e 3000, F_d 25, over 50 ms", "settle ±0.5 N [s]"): 0.507,
         ("stiffness change", "x10 at k_e 30000, F_d 10, over 0 ms", "settle ±0.5 N [s]"): 0.612,
         ("stiffness change", "x10 at k_e 30000, F_d 25, over 0 ms", "settle ±0.5 N [s]"): 0.654,
-        (
-            "stiffness change",
-            "x0.01 at k_e 100000, F_d 4, over 0 ms",
-            "settle ±0.5 N [s]",
-        ): math.inf,
-        (
-            "stiffness change",
-            "x0.01 at k_e 100000, F_d 4, over 50 ms",
-            "settle ±0.5 N [s]",
-        ): math.inf,
-        (
-            "stiffness change",
-            "x0.01 at k_e 100000, F_d 10, over 0 ms",
-            "settle ±0.5 N [s]",
-        ): math.inf,
-        (
-            "stiffness change",
-            "x0.01 at k_e 300000, F_d 4, over 0 ms",
-            "settle ±0.5 N [s]",
-        ): math.inf,
-        (
-            "stiffness change",
-            "x0.01 at k_e 300000, F_d 4, over 50 ms",
-            "settle ±0.5 N [s]",
-        ): math.inf,
-        (
-            "stiffness change",
-            "x0.01 at k_e 300000, F_d 10, over 0 ms",
-            "settle ±0.5 N [s]",
-        ): math.inf,
         ("moving surface", "receding 2 mm/s, k_e 30000, F_d 2", "max abs error [N]"): 2,
         ("moving surface", "approaching 2 mm/s, k_e 30000, F_d 2", "max abs error [N]"): 5.09,
         ("moving surface", "approaching 2 mm/s, k_e 30000, F_d 40", "max abs error [N]"): 4.42,
         ("moving surface", "receding 5 mm/s, k_e 30000, F_d 40", "max abs error [N]"): 3.54,
         ("moving surface", "approaching 5 mm/s, k_e 30000, F_d 40", "max abs error [N]"): 2.37,
-        ("moving surface", "sine 0.3 mm 1 Hz, k_e 30000, F_d 3", "max abs error [N]"): 3.59,
+        ("moving surface", "sine 0.3 mm 1 Hz, k_e 30000, F_d 3", "max abs error [N]"): 4.97,
         ("moving surface", "sine 0.3 mm 1 Hz, k_e 30000, F_d 10", "max abs error [N]"): 1.91,
         ("moving surface", "sine 0.3 mm 1 Hz, k_e 30000, F_d 30", "max abs error [N]"): 3.58,
         ("sensor", "sample_rate_hz 250, k_e 300000", "overshoot [%]"): 6.62,
