@@ -534,6 +534,22 @@ def observe_contact(p: np.ndarray, s: np.ndarray, f: float, y: float) -> bool:
 
 
 @njit(inline=True)
+def measured_impact_speed(p: np.ndarray, s: np.ndarray, f_set: float) -> float:
+    """The search speed once the pad is found touching [m/s].
+
+    The approach speed times sqrt(k_max / k_s), k_s the secant measured before the loss:
+    moving at it into a surface as stiff as the one just left (a surface back grazing the
+    held pad) peaks as an approach does on the stiffest of the range (half the margin, half
+    a setpoint f_set [N] under it); a 1e5 N/m surface gone 100x softer is 1 mm from the
+    contact threshold, 0.4 s at the approach speed, 0.23 s at this. Never slower than the
+    approach speed nor faster than the free speed.
+    """
+    k = min(max(s[S_K_SECANT], p[P_K_LOW]), p[P_K_HIGH])
+    speed = p[P_APPROACH_SPEED] * math.sqrt(p[P_K_HIGH] / k) * min(1.0, f_set / p[P_MARGIN])
+    return min(speed, max(p[P_FREE_SPEED], p[P_APPROACH_SPEED]))
+
+
+@njit(inline=True)
 def supervise_reference(
     p: np.ndarray, s: np.ndarray, y_r: float, f: float, y: float, f_d: float, f_set: float
 ) -> float:
@@ -579,9 +595,11 @@ def supervise_reference(
                 # within the distance left to the hold (BRAKE_SHARE).
                 left = s[S_Y_LAST] - previous
                 speed = max(speed, min(p[P_FREE_SPEED], BRAKE_SHARE * p[P_BRAKE_RATE] * left))
+        touching = s[S_EVER] > 0.5 and s[S_TOUCHING] > 0.5
+        if touching:
+            speed = max(speed, measured_impact_speed(p, s, f_set))
         top = min(previous + speed * p[P_DT], max(y + p[P_LEAD], previous))
         if s[S_EVER] > 0.5:
-            touching = s[S_TOUCHING] > 0.5
             if s[S_T_LOST] < p[P_SEARCH_DELAY] and not touching:
                 # Hold where the contact was lost, creeping only as deep as the stiffest
                 # surface of the range can take within the impact margin; after a lift-off

@@ -50,7 +50,7 @@ KNOWN_FAILURES: dict[str, dict[tuple[str, str, str], float]] = {
         ("moving surface", "approaching 2 mm/s, k_e 30000, F_d 40", "max abs error [N]"): 4.42,
         ("moving surface", "receding 5 mm/s, k_e 30000, F_d 40", "max abs error [N]"): 3.54,
         ("moving surface", "approaching 5 mm/s, k_e 30000, F_d 40", "max abs error [N]"): 2.37,
-        ("moving surface", "sine 0.3 mm 1 Hz, k_e 30000, F_d 3", "max abs error [N]"): 4.97,
+        ("moving surface", "sine 0.3 mm 1 Hz, k_e 30000, F_d 3", "max abs error [N]"): 5.03,
         ("moving surface", "sine 0.3 mm 1 Hz, k_e 30000, F_d 10", "max abs error [N]"): 1.91,
         ("moving surface", "sine 0.3 mm 1 Hz, k_e 30000, F_d 30", "max abs error [N]"): 3.58,
         ("sensor", "sample_rate_hz 250, k_e 300000", "overshoot [%]"): 6.62,

@@ -155,3 +155,19 @@ def test_a_lift_off_on_the_stiffest_surface_still_re_contacts_within_the_margin(
             trace = parse_scenario(build_scenario_table(case, plant, seed), "<lift>").simulate()
             back = trace.t_s >= 12.0
             assert float(np.max(trace.f_contact_N[back])) <= F_D + 5.0
+
+
+def test_a_touch_is_searched_from_at_the_impact_speed_of_the_stiffness_measured() -> None:
+    """1e5 N/m measured before the loss: sqrt(3e5 / 1e5) times the approach speed (F_d 10 N,
+    over the margin: not scaled down), where the hold's search after 10 s uses the approach
+    speed."""
+    p, s = _supervisor()
+    y_last = _lose_contact(p, s)
+    s[sup.S_K_SECANT] = 1.0e5
+    found, y_r = _after_loss(p, s, y_last, np.full(100, 0.3))
+    assert found <= 0.05
+    before = y_r
+    _, y_r = _after_loss(p, s, before, np.full(100, 0.3))
+    speed = p[sup.P_APPROACH_SPEED] * math.sqrt(3.0)
+    assert sup.measured_impact_speed(p, s, F_D) == pytest.approx(speed)
+    assert y_r - before == pytest.approx(100 * DT * speed, rel=1e-9)
