@@ -18,7 +18,8 @@ filter's own layout is `_impedance_law`'s. One step:
    once the secant is measured in the present contact and, while the setpoint moves faster
    than SETPOINT_STILL_N_PER_S, only errors against its motion (its change is fed forward; an
    error behind a moving setpoint is the loop's lag, not a moving surface), that brake at most
-   BRAKE_N_PER_S / k_s. Out of contact the law asks to go
+   BRAKE_N_PER_S / k_s; an error's part beyond VELOCITY_QUIET_N (the noise) counts
+   1 + VELOCITY_EXCESS_GAIN times. Out of contact the law asks to go
    on (the supervisor sets how fast and how far).
 Nothing downstream (inner loop, supervisor) reads k_e_hat: a wrong estimate moves the
 reference by at most trust / k_s; it cannot change a gain or a safety bound.
@@ -74,6 +75,24 @@ VELOCITY_BAND_N = 8.0
 10x stiffness drop loads 9 N over 3 mm) winds v_s to its bound, the force overshoots and
 creeps back. 5 N cost the nonlinear re-contact after 0.5 s at 1e5 N/m its settling, 8 N lost
 no target (worst of 5 seeds, every situation)."""
+
+VELOCITY_QUIET_N = 0.25
+"""v_s integrates the part of the force error beyond this [N] (2.5 times the noise's rms)
+VELOCITY_EXCESS_GAIN times more: a surface moving under the pad holds the error out there, a
+hold's noise stays within it. With v_s's gain (w_v) doubled on every error, the noise of
+F_d = 2 N holds reached 5.4-5.7 % over F_d (4.6-4.9 % before; 4.94-4.98 % with the rule);
+with the gain as it was, once the secant no longer read stale windows
+(`_supervisor.SECANT_WINDOW_S`), a surface approaching at 5 mm/s on 3e4 N/m (nonlinear) was
+2.04 N off F_d 0.2 s after it started, and a 0.3 mm, 1 Hz wave at F_d 3 N (linear) 1.16 N."""
+VELOCITY_EXCESS_GAIN = 1.5
+"""... (2 more, a surface receding at 5 mm/s on 3e4 N/m rang: 2.47 N, linear)."""
+
+
+@njit(inline=True)
+def velocity_error(e: float) -> float:
+    """The force error [N] v_s integrates: e, and its part beyond the noise again, amplified."""
+    quiet = min(max(e, -VELOCITY_QUIET_N), VELOCITY_QUIET_N)
+    return e + VELOCITY_EXCESS_GAIN * (e - quiet)
 
 
 CARRIED_MAX_M_S = 0.01
@@ -243,7 +262,7 @@ def adaptive_step(
             # 10x stiffening wound v_s to -0.05 mm/s in 3 samples and the force stood 0.7-0.9 N
             # under F_d for 0.25 s; nonlinear x10 at 3e4 N/m, F_d 10: settled in 0.532 s,
             # 0.374 s with the rule).
-            v_s = s[S_V_S] + dt * p[P_VELOCITY_W] * w * e / k_measured
+            v_s = s[S_V_S] + dt * p[P_VELOCITY_W] * w * velocity_error(e) / k_measured
             if abs(df_d) > SETPOINT_STILL_N_PER_S * dt:
                 # A brake (an error ahead of the moving setpoint) winds v_s, against the
                 # setpoint's motion, to at most BRAKE_N_PER_S / k_s.

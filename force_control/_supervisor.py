@@ -26,7 +26,10 @@ law is scaled with: at the first onset F over the travel since the last sample w
 then Delta F / Delta y over the last force change of 0.5 N, then 2 N, in the same sense as the
 motion, each re-measure within a factor SECANT_RATIO of the last, clamped to the stiffness
 range; a force that falls while the piston goes deeper (a softer surface) sets it to at most
-the default, but at most SECANT_RATIO softer, and measures again after 2 N. A stiffness
+the default, but at most SECANT_RATIO softer, and measures again after 2 N. A re-measure's
+window older than SECANT_WINDOW_S starts again without a value (a hold's creep is no
+stiffness), and a force that rises at once with the piston still or pushed back (the tracker's
+jump) reads SECANT_RATIO stiffer, at most once in STIFFER_JUMP_GAP_S. A stiffness
 tracker (`track_stiffness`: a Kalman filter of the stiffness and of the force change the
 surface makes, from the piston's own motion) bounds every softer reading once it knows the
 stiffness (a receding surface reads as softer), and a force that falls at once with the piston
@@ -143,7 +146,9 @@ S_THROWN = 26  # 1 when the last contact ended in a throw (a surface that jumped
 S_Y_PREV = 27  # the piston position measured the sample before [m]
 S_LOADING = 28  # 1 while a first contact loads the shaped setpoint
 S_VENTING = 29  # 1 while a stiffening is vented (supervise_valve)
-N_STATE = 30
+S_T_WINDOW = 30  # age of the secant's present window [s]
+S_T_STIFFER = 31  # time since a jump last read the secant stiffer [s]
+N_STATE = 32
 
 LIFT_OFF_SHARE = 2.0
 """A contact that ends from a force of at least this times the contact threshold (to under half
@@ -191,6 +196,18 @@ white noise through the low-pass would be: those changes are correlated from sam
 and taken as white the filter claimed k within 4 % while it scattered by 30 %."""
 TRACK_NOISE_FLOOR_N = 0.01
 """The tracker assumes at least this force noise [N] (rms), for noise-free runs."""
+
+SECANT_WINDOW_S = 0.2
+"""A re-measure's window (2 N) older than this [s] restarts, without a value, from the present
+sample: a window kept open through a hold mixes the hold's slow creep with what comes after.
+A surface that started approaching at 2 mm/s on 3e4 N/m read 3x stiffer from a window opened
+1.5 s before (the piston still 5 um deeper than then, the force 2 N higher): the law's gain
+went 3x too low, 2.85 N off F_d. A 20 N/s setpoint ramp changes the force by 2 N in 0.1 s."""
+
+STIFFER_JUMP_GAP_S = 0.05
+"""A force that rose at once reads the secant stiffer at most once in this time [s]: the tracker
+restarts at each jump, and a force rising 3 N in 10 ms (a surface that rose under the still
+piston) passed its gate every few samples, 27 times stiffer, past the ratio."""
 
 LOAD_DONE_N = 0.1
 """A first contact is loaded under the cap until the shaped setpoint is within this [N] of
@@ -324,7 +341,7 @@ def start_tracker(p: np.ndarray, s: np.ndarray, f: float, y: float, k: float) ->
 
 
 @njit(inline=True)
-def track_stiffness(p: np.ndarray, s: np.ndarray, f: float, y: float) -> bool:
+def track_stiffness(p: np.ndarray, s: np.ndarray, f: float, y: float) -> tuple[bool, bool]:
     """One sample of the stiffness tracker, in contact: force f [N], piston y [m].
 
     On a spring surface F = k (y - y_e), so per sample dF = k dy + c, c = -k dy_e the force
@@ -333,7 +350,7 @@ def track_stiffness(p: np.ndarray, s: np.ndarray, f: float, y: float) -> bool:
     TRACK_CUTOFF_HZ (the position lagged first as the sensor lags the force): k is learned
     only from the piston's own motion (its speed off its mean by TRACK_MOTION_M_S), c takes
     what the surface does. A jump (TRACK_GATE, TRACK_JUMP_N) is put on c alone, the
-    low-passes restart and k is unknown again. Returns True at a jump with the piston still.
+    low-passes restart and k is unknown again. Returns (a jump, the piston still).
     It reads F and y only (never the law's estimates). About 50 flops and one division per
     sample.
     """
@@ -363,7 +380,7 @@ def track_stiffness(p: np.ndarray, s: np.ndarray, f: float, y: float) -> bool:
         # jump, and k is unknown again (a stiffness that jumps is such a jump).
         s[S_T_F], s[S_T_Y] = f, s[S_T_Y_LAG]
         s[S_T_P_KK], s[S_T_P_KC], s[S_T_P_CC] = max(p_kk, k * k), 0.0, p_cc + e * e
-        return still
+        return True, still
     inverse = 1.0 / var
     g_k, g_c = h_k * inverse, h_c * inverse
     s[S_T_K] = min(max(k + g_k * e, p[P_K_LOW]), p[P_K_HIGH])
@@ -371,7 +388,7 @@ def track_stiffness(p: np.ndarray, s: np.ndarray, f: float, y: float) -> bool:
     s[S_T_P_KK] = p_kk - g_k * h_k
     s[S_T_P_KC] = p_kc - g_k * h_c
     s[S_T_P_CC] = p_cc - g_c * h_c
-    return False
+    return False, False
 
 
 @njit(inline=True)
@@ -379,6 +396,22 @@ def tracked_stiffness(s: np.ndarray) -> float:
     """The tracker's stiffness [N/m] once known within TRACK_SHARE, else -1."""
     k = s[S_T_K]
     return k if s[S_T_P_KK] < (TRACK_SHARE * k) ** 2 else -1.0
+
+
+@njit(inline=True)
+def restart_stale_window(
+    p: np.ndarray, s: np.ndarray, f: float, y: float, was_set: bool, step: float
+) -> None:
+    """Age the secant's window; a re-measure's, older than SECANT_WINDOW_S, starts again here.
+
+    Only once the secant is measured in this contact: the first window (0.5 N from the onset)
+    may take long on a soft surface, and the onset's secant is only the approach's.
+    """
+    s[S_T_WINDOW] += p[P_DT]
+    s[S_T_STIFFER] += p[P_DT]
+    if was_set and s[S_T_WINDOW] > SECANT_WINDOW_S and abs(f - s[S_F_ONSET]) <= step:
+        s[S_Y_ONSET], s[S_F_ONSET] = y, f
+        s[S_T_WINDOW] = 0.0
 
 
 @njit(inline=True)
@@ -391,6 +424,7 @@ def observe_contact(p: np.ndarray, s: np.ndarray, f: float, y: float) -> bool:
     onset = contact and s[S_CONTACT] < 0.5
     if onset:
         s[S_Y_ONSET], s[S_F_ONSET] = y, f
+        s[S_T_WINDOW], s[S_T_STIFFER] = 0.0, STIFFER_JUMP_GAP_S
         s[S_K_SECANT] = p[P_K_START]
         s[S_SECANT_SET] = 0.0
         if s[S_EVER] < 0.5 and y > s[S_Y_FREE]:
@@ -413,22 +447,38 @@ def observe_contact(p: np.ndarray, s: np.ndarray, f: float, y: float) -> bool:
         # The secant over the last force change of at least `step`: the first after 0.5 N
         # (from the onset), later after 2 N. A change of force in the other sense than the
         # motion (the surface moved) restarts it without a new value.
-        jump = False
+        jump, still = False, False
         if onset:
             start_tracker(p, s, f, y, s[S_K_SECANT])
         else:
-            jump = track_stiffness(p, s, f, y)
-        dy = y - s[S_Y_ONSET]
-        df = f - s[S_F_ONSET]
+            jump, still = track_stiffness(p, s, f, y)
         was_set = s[S_SECANT_SET] > 0.5  # measured before in this contact
         step = 2.0 if was_set else 0.5
+        restart_stale_window(p, s, f, y, was_set, step)
+        dy = y - s[S_Y_ONSET]
+        df = f - s[S_F_ONSET]
         k_s = s[S_K_SECANT]
-        if jump and df < 0.0 and was_set:
+        if jump and still and df < 0.0 and was_set:
             # The force fell at once, more than the piston's motion explains: a softer
             # surface, whichever way the noise moved the piston (a piston seen slightly back
             # read the 9 N fall of a x0.1 drop as 3x stiffer: 0.675 s to settle).
             s[S_K_SECANT] = max(min(k_s, p[P_K_START]), k_s / SECANT_RATIO, p[P_K_LOW])
             s[S_Y_ONSET], s[S_F_ONSET] = y, f
+            s[S_T_WINDOW] = 0.0
+        elif (
+            jump
+            and df > 0.0
+            and was_set
+            and (still or y <= s[S_Y_BEFORE])
+            and s[S_T_STIFFER] >= STIFFER_JUMP_GAP_S
+        ):
+            # The force rose at once with the piston still: a stiffer surface (SECANT_WINDOW_S
+            # leaves no long window from the hold before to read it from: a x10 stiffening
+            # from 3000 N/m at F_d 4 N read nothing while the piston was pushed back, the law
+            # retreated 2 mm on the soft secant and lost the contact: 0.585 s to settle).
+            s[S_K_SECANT] = min(k_s * SECANT_RATIO, p[P_K_HIGH])
+            s[S_Y_ONSET], s[S_F_ONSET] = y, f
+            s[S_T_WINDOW], s[S_T_STIFFER] = 0.0, 0.0
         elif abs(df) > step:
             if df * dy > 0.0:
                 k_new = df / dy
@@ -456,6 +506,7 @@ def observe_contact(p: np.ndarray, s: np.ndarray, f: float, y: float) -> bool:
                 k_new = max(k_new, min(k_t - TRACK_BOUND_SD * math.sqrt(s[S_T_P_KK]), k_s))
             s[S_K_SECANT] = min(max(k_new, p[P_K_LOW]), p[P_K_HIGH])
             s[S_Y_ONSET], s[S_F_ONSET] = y, f
+            s[S_T_WINDOW] = 0.0
     elif s[S_T_LOST] >= 0.0:
         if s[S_CONTACT] > 0.5:
             s[S_F_MEAN] = 0.0  # the mean counts from the loss

@@ -143,3 +143,28 @@ def test_a_force_that_falls_at_once_with_the_piston_still_is_a_softer_surface() 
     _tracked(ps, ss, [(10.0, y)] * 200)
     sup.observe_contact(ps, ss, 1.0, y - 0.5e-6)
     np.testing.assert_allclose(ss[sup.S_K_SECANT], K_E / sup.SECANT_RATIO)
+
+
+def test_a_window_kept_open_through_a_hold_restarts_without_a_value() -> None:
+    # A window opened in a hold (10 N) while the piston crept 5 um deeper over 1.5 s; then a
+    # surface approaches: the force rises 2.1 N in 30 ms as the piston is pushed 15 um back,
+    # still deeper than where the window began. Read over the whole window: 2.1 N / 5 um,
+    # 3x stiffer (the ratio); restarted after SECANT_WINDOW_S, it reads the force rising
+    # while the piston goes back, which is no stiffness.
+    ps, ss, y = _in_contact(K_E)
+    creep = [(10.0, y + 20.0e-6 * i / 1500) for i in range(1, 1501)]
+    _tracked(ps, ss, creep)
+    y_deep = y + 20.0e-6
+    _tracked(ps, ss, [(10.0 + 0.07 * i, y_deep - 0.5e-6 * i) for i in range(1, 31)])
+    assert 1500 * DT_S > sup.SECANT_WINDOW_S
+    np.testing.assert_allclose(ss[sup.S_K_SECANT], K_E)
+
+
+def test_a_force_that_rises_at_once_with_the_piston_pushed_back_is_a_stiffer_surface() -> None:
+    # A stiffening under the pad: the force jumps 4 -> 9 N in a sample while the piston, still
+    # until then, is pushed 1 um back. No window from the hold is left to read it from (the
+    # window restarts every SECANT_WINDOW_S); the jump reads the ratio stiffer at once.
+    ps, ss, y = _in_contact(3000.0)
+    _tracked(ps, ss, [(4.0, y)] * 400)
+    sup.observe_contact(ps, ss, 9.0, y - 1.0e-6)
+    np.testing.assert_allclose(ss[sup.S_K_SECANT], 3000.0 * sup.SECANT_RATIO)

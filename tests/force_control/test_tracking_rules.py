@@ -113,3 +113,14 @@ def test_the_surface_velocity_waits_for_the_secant_of_the_present_contact() -> N
     y = 0.00205
     assert _adaptive_step(8.0, y, y, -1.0e-4, measured=False)[ada.S_V_S] == -1.0e-4  # holds
     assert _adaptive_step(8.0, y, y, -1.0e-4, measured=True)[ada.S_V_S] > -1.0e-4  # integrates
+
+
+def test_the_surface_velocity_integrates_an_error_beyond_the_noise_more() -> None:
+    # Within VELOCITY_QUIET_N (a hold's noise) v_s integrates the error once; beyond it, the
+    # excess 1 + VELOCITY_EXCESS_GAIN times (a surface moving under the pad holds it there).
+    y = 0.00205
+    quiet = ada.VELOCITY_QUIET_N
+    small = _adaptive_step(10.0 - quiet, y, y, 0.0)[ada.S_V_S]
+    large = _adaptive_step(10.0 - 2.0 * quiet, y, y, 0.0)[ada.S_V_S]
+    assert small > 0.0
+    np.testing.assert_allclose(large, (2.0 + ada.VELOCITY_EXCESS_GAIN) * small)
