@@ -21,7 +21,11 @@ floor, v_s's two rules and the secant's stiffness tracker (only force figures an
 polish rms 0.4520 -> 0.4515 N, peak 10.12 -> 10.10 N); retaken in session 10 after the quiet
 observer gain ran from 1e4 N/m on the friction cylinder: only the retract segment's figures (its
 setpoint falls under the quiet gain's 5 N on the 2e4 N/m plate: mean 5.95411 -> 5.95425 N, peak
-9.9944 -> 9.9964 N), the final k_e_hat and the removal's last digits; the polish is identical.
+9.9944 -> 9.9964 N), the final k_e_hat and the removal's last digits; the polish is identical;
+retaken in session 11 after the secant's window age, the stiffer jump, v_s's excess gain, the
+touch test and the tracked-stiffness raise (only force figures, the removal's last digits and
+k_e_hat: polish rms 0.45152 -> 0.45240 N, peak 10.1034 -> 10.1035 N, outside the band 0.280 ->
+0.286 s; the trajectory is identical).
 Runtimes, the job's source path and the program's hash (its header names the job file) are
 left out; every other number of report.json is kept, with every 5000th trajectory and force row.
 """
