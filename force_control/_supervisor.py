@@ -98,7 +98,7 @@ P_EXPECTED = 20  # where the first contact is expected (-1: unknown) [m]
 P_CLEARANCE = 21  # the approach speed holds from this far above it [m]
 P_FREE_SPEED = 22  # the reference's speed above that [m/s]
 P_BACK_OFF = 14  # "do not press": reference this far above the piston while touching [m]
-P_TOUCH_N = 23  # out of contact, a mean force above this says the pad still touches [N]
+P_TOUCH_N = 23  # before the first contact, a mean force above this: the pad rests on a surface [N]
 P_TOUCH_ALPHA = 24  # that mean's low-pass coefficient per sample
 P_VENT_RATE = 25  # after a lift-off, F_p' <= this times (F - F_p) (0: off) [1/s]
 P_LIFT_OFF_N = 26  # a contact lost from at least this force at once is a lift-off [N]
