@@ -18,7 +18,8 @@ never the law's estimates k_e_hat, y_e_hat. Two hooks:
   `search_delay`, then searches at most `search_extension` beyond it; a pad found still
   touching under the threshold (`detect_touch`) ends the hold at once; a piston more than
   `lead` behind the reference (thrown off) restarts it from where it is, and after a throw
-  the reference comes back to the hold no faster than the viscous friction could brake;
+  the reference comes back to the hold no faster than the viscous friction could brake, and
+  searches on from it at once;
 - in contact it deepens at most at the contact speed and retreats at most four times as
   fast; while the valve bound below cuts the command it does not run ahead of the piston.
 
@@ -687,11 +688,19 @@ def supervise_reference(
             speed = max(speed, measured_impact_speed(p, s, f_set))
         top = min(previous + speed * p[P_DT], max(y + p[P_LEAD], previous))
         if s[S_EVER] > 0.5:
-            if s[S_T_LOST] < p[P_SEARCH_DELAY] and not touching:
+            back = s[S_THROWN] > 0.5 and y >= s[S_Y_LAST]  # thrown, and back at the hold
+            if s[S_T_LOST] < p[P_SEARCH_DELAY] and not touching and not back:
                 # Hold where the contact was lost, creeping only as deep as the stiffest
                 # surface of the range can take within the impact margin; after a lift-off
                 # not at all: the surface, back where it was, meets the piston wherever it
                 # went, and the vented piston cannot be pulled back (see supervise_valve).
+                # After a throw the surface did not leave, it pushed the pad off, and the
+                # hold is only an extrapolation: once the piston is back at it the search
+                # goes on at once (a ramp 1000 -> 1e5 N/m over 50 ms at F_d 25 N put the
+                # hold 32 um above the surface, read from two samples of a stiffness still
+                # rising: no contact for the 10 s delay). Until then the reference waits at
+                # the hold: searching from where the law left it, deep in the surface, came
+                # back 50 ms later (3e4 -> 3e5 N/m over 50 ms at F_d 25 N: 0.61 s to settle).
                 if s[S_LIFTED] > 0.5:
                     top = min(top, s[S_Y_LAST])
                     s[S_HOLDING] = 1.0

@@ -47,7 +47,8 @@ class SupervisorParams:
         longest lift-off issue 10 asks for; a tool 20 mm deep meets a 1e5 N/m surface with
         2000 N). Once the touch test (a CUSUM of the force since the loss, `_supervisor.
         detect_touch`) finds the pad still touching (a softer surface, a surface back under
-        the held pad), the search starts at once [s].
+        the held pad), or once a pad thrown off a surface that jumped stiffer is back at the
+        hold (extrapolated, not measured), the search starts at once [s].
     search_extension_m: The search extends at most this far beyond the last position in
         contact; None: to the end of the stroke [m].
     force_rate_bound_1_per_s: lambda of F_p' <= lambda (F_cap - F_p) [1/s].

@@ -4,7 +4,8 @@ On the real cylinder (its valve flow known) a piston going up faster than the re
 retreats gets the full exhaust, and the observer's pressure force never falls under the
 chamber at the atmosphere; the observer stops at an end stop it predicts the piston through;
 out of contact a reference far ahead of the piston restarts from it; after a throw the
-reference comes back to the hold no faster than the viscous friction could brake the piston.
+reference comes back to the hold no faster than the viscous friction could brake the piston,
+and once the piston is back there it searches on at once (the hold is an extrapolation).
 Each rule is checked sample by sample; the jumps they are for (3000 -> 3e5 N/m at F_d 10 and
 20 N, 1e4 -> 1e6 N/m, both plants, 5 noise seeds: the nonlinear re-contact was 48.6 / 113 /
 72.4 N) are in test_situations.py.
@@ -128,6 +129,27 @@ def test_after_a_throw_the_way_back_is_as_fast_as_the_friction_can_brake() -> No
     s[sup.S_THROWN], s[sup.S_Y_R] = 0.0, y
     y_r = sup.supervise_reference(p, s, 8.0e-3, 0.0, y, 10.0, 10.0)
     assert (y_r - y) / dt == pytest.approx(p[sup.P_APPROACH_SPEED], rel=1e-6)
+
+
+def test_after_a_throw_the_search_starts_once_the_piston_is_back_at_the_hold() -> None:
+    p, s = _thrown()
+    dt, hold = p[sup.P_DT], s[sup.S_Y_LAST]
+    creep = p[sup.P_HOLD_CREEP]
+    # Short of the hold (within the lead): the reference stops at the hold (and its creep).
+    y = s[sup.S_Y_R] = hold - 0.5 * creep
+    for _ in range(200):
+        y_r = sup.supervise_reference(p, s, 8.0e-3, 0.0, y, 10.0, 10.0)
+        sup.observe_contact(p, s, 0.0, y)
+    assert y_r == pytest.approx(hold + creep)
+    # Back at the hold, nothing touching, 0.2 s after the loss (the search delay is 10 s): the
+    # hold was an extrapolation, the search goes on at the approach speed.
+    assert s[sup.S_T_LOST] < 0.05 * p[sup.P_SEARCH_DELAY]
+    y = s[sup.S_Y_R] = hold + creep
+    y_r = sup.supervise_reference(p, s, 8.0e-3, 0.0, y, 10.0, 10.0)
+    assert (y_r - y) / dt == pytest.approx(p[sup.P_APPROACH_SPEED], rel=1e-6)
+    # Any other loss (a fade) holds there until the delay is over.
+    s[sup.S_THROWN], s[sup.S_Y_R] = 0.0, y
+    assert sup.supervise_reference(p, s, 8.0e-3, 0.0, y, 10.0, 10.0) == pytest.approx(y)
 
 
 def test_on_the_real_cylinder_a_piston_thrown_up_gets_the_full_exhaust() -> None:
