@@ -17,9 +17,10 @@ never the law's estimates k_e_hat, y_e_hat. Two hooks:
   contact (creeping impact margin / k_max deeper; after a lift-off not at all) for
   `search_delay`, then searches at most `search_extension` beyond it; a pad found still
   touching under the threshold (`detect_touch`) ends the hold at once; a piston more than
-  `lead` behind the reference (thrown off) restarts it from where it is, and after a throw
-  the reference comes back to the hold no faster than the viscous friction could brake, and
-  searches on from it at once;
+  `lead` behind the reference (thrown off) restarts it from where it is (within
+  THROW_WINDOW_S of the loss that loss was a throw, whatever it looked like), and after a
+  throw the reference comes back to the hold no faster than the viscous friction could brake,
+  and searches on from it at once;
 - in contact it deepens at most at the contact speed and retreats at most four times as
   fast; while the valve bound below cuts the command it does not run ahead of the piston.
 
@@ -678,6 +679,13 @@ def supervise_reference(
                 # thrown to the top stop back at 0.1-0.2 m/s, which the real cylinder cannot
                 # brake: 3000 -> 3e5 N/m at F_d 20, re-contact at 113 N.
                 previous = y
+                if s[S_T_LOST] < THROW_WINDOW_S:
+                    # So soon after the loss, that was a throw, whatever the last samples
+                    # looked like: a surface that leaves the pad does not push it up. A soft
+                    # surface's spring throws the pad off slowly (x10 at 1000 N/m, F_d 4 N:
+                    # 1.7 N in the last sample, taken for a lift-off, held there and came back
+                    # at the approach speed from the top stop, 2.8 s to settle).
+                    s[S_THROWN], s[S_LIFTED] = 1.0, 0.0
             if s[S_THROWN] > 0.5:
                 # ... and come back as fast as the viscous friction alone could stop it
                 # within the distance left to the hold (BRAKE_SHARE).

@@ -259,9 +259,10 @@ def stiffness_change_case(
 def _stiffness_cases() -> list[Case]:
     cases = []
     # Stiff starts (1e5, 3e5 N/m: their 100x drops) and F_d 25 (stiffenings whose free mass
-    # stays under the limit) were added after the probes of session 10.
+    # stays under the limit) were added after the probes of session 10, 1000 N/m (its 100x
+    # over 50 ms at F_d 25 threw the pad off for good) after those of session 12.
     for factor in (10.0, 0.1, 100.0, 0.01):
-        for k_e in (3000.0, 3.0e4, 1.0e5, 3.0e5):
+        for k_e in (1000.0, 3000.0, 3.0e4, 1.0e5, 3.0e5):
             k_after = k_e * factor
             if not (200.0 <= k_after <= 3.0e5) or (k_after < 500.0):
                 continue

@@ -2,10 +2,11 @@
 
 A contact lost from at least twice the contact threshold in one sample is a lift-off: the
 hold then does not creep, the valve vents the pressure force to the measured one within a
-sample and never fills with the piston at or beyond the hold. Each rule is checked sample by
-sample on `observe_contact`, `supervise_reference` and `supervise_valve`, then in the closed
-loop with it switched off in the parameter vector; the lift-off situations (3e3-3e5 N/m, both
-plants, 5 noise seeds) are in test_situations.py.
+sample and never fills with the piston at or beyond the hold; a pad found more than the lead
+above the reference within the throw window after the loss was thrown, not lifted. Each rule
+is checked sample by sample on `observe_contact`, `supervise_reference` and
+`supervise_valve`, then in the closed loop with it switched off in the parameter vector; the
+lift-off situations (3e3-3e5 N/m, both plants, 5 noise seeds) are in test_situations.py.
 """
 
 from __future__ import annotations
@@ -92,6 +93,37 @@ def test_after_a_lift_off_the_hold_does_not_creep() -> None:
     s[sup.S_Y_R] = y_last
     assert _hold(p, s, y_last) == pytest.approx(y_last + MARGIN_N / K_MAX, abs=1e-12)
     assert s[sup.S_HOLDING] == 0.0
+
+
+def test_a_pad_pushed_far_up_soon_after_the_loss_was_thrown_not_lifted() -> None:
+    p, s = _supervisor()
+    dt, lead = p[sup.P_DT], p[sup.P_LEAD]
+    y_last = _lift_off(p, s)
+    s[sup.S_Y_R] = y_last
+    assert s[sup.S_LIFTED] == 1.0
+    # 5 ms after the loss the piston is 1.5 leads above the reference: a surface that leaves
+    # the pad does not push it up, a soft surface's spring does. A throw: no lift-off's hold,
+    # and the way back is the one after a throw (as fast as the friction can brake).
+    for _ in range(4):
+        sup.observe_contact(p, s, 0.0, y_last)
+    y = y_last - 1.5 * lead
+    y_r = sup.supervise_reference(p, s, y_last + 1.0, 0.0, y, 10.0, 10.0)
+    assert s[sup.S_THROWN] == 1.0
+    assert s[sup.S_LIFTED] == 0.0
+    brake = sup.BRAKE_SHARE * p[sup.P_BRAKE_RATE] * (y_last - y)  # 25 mm/s, under the free speed
+    assert brake < p[sup.P_FREE_SPEED]
+    assert (y_r - y) / dt == pytest.approx(brake)
+    # Later than the throw window, a piston that far up is no evidence of a throw: the
+    # lift-off's hold stands and the reference comes back at the approach speed.
+    p, s = _supervisor()
+    y_last = _lift_off(p, s)
+    s[sup.S_Y_R] = y_last
+    while s[sup.S_T_LOST] < sup.THROW_WINDOW_S:
+        sup.observe_contact(p, s, 0.0, y_last)
+    y_r = sup.supervise_reference(p, s, y_last + 1.0, 0.0, y, 10.0, 10.0)
+    assert s[sup.S_LIFTED] == 1.0
+    assert s[sup.S_THROWN] == 0.0
+    assert (y_r - y) / dt <= p[sup.P_APPROACH_SPEED] * (1.0 + 1e-9)
 
 
 def _valve(p: np.ndarray, s: np.ndarray, u: float, f_p: float, y: float) -> float:
