@@ -132,9 +132,10 @@ def controller_step(
     quiet = inner.is_quiet(pl, sl, f_set, contact, ss[sup.S_K_SECANT])
     inner.observer_correct(pl, sl, y, f, ss[sup.S_HOLDING] > 0.5, quiet)
     u = inner.inner_loop_command(pl, sl, y_safe, y)
-    u = sup.supervise_valve(ps, ss, u, f_d, sl[inner.S_X2], sl[inner.S_X3], f, y)
+    u_friction = inner.friction_feedforward(pl, sl, y_safe, contact)
+    u = sup.supervise_valve(ps, ss, u + u_friction, f_d, sl[inner.S_X2], sl[inner.S_X3], f, y)
     sent, u = inner.valve_command(pl, sl, u, y)
-    inner.observer_predict(pl, sl, u, y, f)
+    inner.observer_predict(pl, sl, u - u_friction, y, f)
     return sent
 
 

@@ -34,6 +34,12 @@ less, so less of the sensor's noise reaches the pressure (`ControllerConfig.buil
 Not in a storm (`track_storm`): once the force error, low-passed, has left a band of a few
 times the noise (a stiffness change, a throw), the other gain corrects until the error has
 been calm for a while, since the slower estimate would lag the change.
+
+Friction feedforward (`friction_feedforward`, on a cylinder whose model states its Coulomb
+friction F_c): the observer has no friction in it, so its pressure force is net of the
+friction, and at each reversal of the piston the friction's swing of 2 F_c reaches the loop
+only as a position error. The change of F_c in the direction the reference moves is added to
+the command as the volts that give it in one sample, and left out of the observer's input.
 """
 
 from __future__ import annotations
@@ -74,7 +80,19 @@ P_CALM_ALPHA = 57  # the storm test's low-pass of the force error, per sample
 P_STORM_BAND = 58  # a storm from when that error leaves this band [N] ...
 P_CALM_BAND = 59  # ... until it has stayed within this one [N] ...
 P_CALM_SAMPLES = 60  # ... for this many samples
-N_PARAMS = 61
+P_FRICTION = 61  # the model's Coulomb friction F_c, fed forward [N] (0: none)
+P_FRICTION_VOLTS = 62  # design volts that change the pressure force by 1 N in a sample [V/N]
+P_FRICTION_ALPHA = 63  # the low-pass of the reference's speed, per sample
+P_DT = 64  # [s]
+N_PARAMS = 65
+
+FRICTION_DEADBAND_M_S = 3.0e-4
+"""The friction feedforward (`friction_feedforward`) gives nothing while the reference's speed,
+low-passed, is below this [m/s] (its noise would dither the valve), ..."""
+FRICTION_FULL_M_S = 1.0e-3
+"""... and all of F_c from this speed on [m/s], linearly between."""
+FRICTION_TIME_CONSTANT_S = 5.0e-3
+"""The low-pass of the reference's speed the feedforward follows [s]."""
 
 MAX_VALVE_FACTOR = 20.0
 """The valve compensation scales a command by at most this (near the atmosphere the exhaust
@@ -88,7 +106,10 @@ S_U = 4  # last valve command [V]
 S_E_CALM = 5  # the force error, low-passed [N]
 S_N_CALM = 6  # samples it has been within the calm band
 S_STORM = 7  # 1 from when it left the storm band until calm again
-N_STATE = 8
+S_F_FRICTION = 8  # the friction force fed forward so far [N]
+S_Y_R_LAST = 9  # the last sample's reference [m]
+S_V_R = 10  # its speed, low-passed [m/s]
+N_STATE = 11
 
 
 def build_inner_loop_parameters(
@@ -112,6 +133,8 @@ def build_inner_loop_parameters(
     storm_band_N: float = math.inf,
     calm_band_N: float = 0.0,
     calm_samples: int = 0,
+    coulomb_friction_N: float = 0.0,
+    dt_s: float = 1e-3,
 ) -> np.ndarray:
     """The parameter vector of `inner_loop_step` (see the module docstring for the gains).
 
@@ -119,7 +142,8 @@ def build_inner_loop_parameters(
     below `quiet_force_N` [N] on a contact at least `quiet_stiffness_N_per_m` [N/m] stiff
     (module docstring), except in a storm: from when the force error, low-passed by
     `calm_alpha` per sample, leaves `storm_band_N` [N] until it has stayed within
-    `calm_band_N` [N] for `calm_samples` samples.
+    `calm_band_N` [N] for `calm_samples` samples. `coulomb_friction_N` [N] (the model's, 0:
+    none) is fed forward (`friction_feedforward`) at `dt_s` [s] a sample.
     """
     m, f, c, g, p = (
         mass_kg,
@@ -144,6 +168,10 @@ def build_inner_loop_parameters(
     out[P_QUIET_STIFFNESS] = quiet_stiffness_N_per_m
     out[P_CALM_ALPHA], out[P_STORM_BAND] = calm_alpha, storm_band_N
     out[P_CALM_BAND], out[P_CALM_SAMPLES] = calm_band_N, calm_samples
+    out[P_FRICTION] = coulomb_friction_N
+    out[P_FRICTION_VOLTS] = 1.0 / (force_rate_gain_N_per_V_s * dt_s)
+    out[P_FRICTION_ALPHA] = -math.expm1(-dt_s / FRICTION_TIME_CONSTANT_S)
+    out[P_DT] = dt_s
     if valve_flow is not None:
         v, k = valve_flow, valve_flow.heat_capacity_ratio
         out[P_COMPENSATE] = 1.0
@@ -182,6 +210,7 @@ def reset_inner_loop(s: np.ndarray, y0: float) -> None:
     """At rest at y0 [m], no pressure force, no contact force."""
     s[:] = 0.0
     s[S_X1] = y0
+    s[S_Y_R_LAST] = y0
 
 
 @njit(inline=True)
@@ -195,6 +224,43 @@ def inner_loop_command(p: np.ndarray, s: np.ndarray, y_r: float, y: float) -> fl
     acceleration = (x3 - p[P_DAMPING] * x2 - x4) / p[P_MASS]
     u = p[P_K_P] * (y_r - y) - p[P_K_V] * x2 - p[P_K_A] * acceleration
     return min(max(u, -p[P_U_LIMIT]), p[P_U_LIMIT])
+
+
+@njit(inline=True)
+def friction_feedforward(p: np.ndarray, s: np.ndarray, y_r: float, contact: bool) -> float:
+    """Design volts [V] that move the pressure force by this sample's change of the friction.
+
+    The model's Coulomb friction F_c opposes the piston's motion, which follows the reference
+    y_r [m]: nothing while its speed (low-passed) is below `FRICTION_DEADBAND_M_S`, all of F_c
+    from `FRICTION_FULL_M_S`. At each reversal the friction swings by 2 F_c, which the feedback
+    only answers once the force error has grown (a sine-moving surface, 1 N of friction: the
+    piston stuck at each reversal). These volts give the pressure the swing in one sample.
+    The observer is predicted without them (`observer_predict`): its pressure force is net of
+    the friction, and the two changes cancel there. The reference, not the observer's
+    velocity: fed forward from the piston's own speed, the friction's slope (about 1430 N s/m
+    here) undid the loop's damping, and the piston hunted at every reversal.
+
+    Only in `contact` (the supervisor's flag), from a reference at rest when it starts: the
+    approach's +F_c, then its reversal at the impact, kicked a stiff surface's loading (3e5
+    N/m behind a 20 Hz filter: overshoot 2 -> 42 %). The reference's jump back to the piston
+    in the contact's first sample still reads as motion: one -F_c kick that decays within
+    the low-pass (it lowers the impact: 3e5 N/m at F_d 2 without the loading rule, 2.57 ->
+    2.34 N).
+    """
+    f_c = p[P_FRICTION]
+    if f_c <= 0.0:
+        return 0.0
+    if not contact:
+        s[S_Y_R_LAST], s[S_V_R] = y_r, 0.0
+    rate = (y_r - s[S_Y_R_LAST]) / p[P_DT]
+    s[S_Y_R_LAST] = y_r
+    s[S_V_R] += p[P_FRICTION_ALPHA] * (rate - s[S_V_R])
+    v = s[S_V_R]
+    share = (abs(v) - FRICTION_DEADBAND_M_S) / (FRICTION_FULL_M_S - FRICTION_DEADBAND_M_S)
+    friction = math.copysign(f_c * min(max(share, 0.0), 1.0), v)
+    change = friction - s[S_F_FRICTION]
+    s[S_F_FRICTION] = friction
+    return change * p[P_FRICTION_VOLTS]
 
 
 @njit(inline=True)

@@ -328,6 +328,8 @@ class ControllerConfig:
             storm_band_N=STORM_BAND_PER_NOISE * noise,
             calm_band_N=CALM_BAND_PER_NOISE * noise,
             calm_samples=round(CALM_TIME_S / dt),
+            coulomb_friction_N=model.coulomb_friction_N,
+            dt_s=dt,
         )
         vectors = (front, impedance, estimator, supervisor, inner)
         if not all(np.all(np.isfinite(v)) for v in vectors):

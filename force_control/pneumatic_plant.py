@@ -167,7 +167,8 @@ class LinearPlant:
         valve_flow: The valve's flow characteristic, when known (a linearised nonlinear model):
             the controller then compensates it; None: the valve is linear, as modelled.
         coulomb_friction_N: The cylinder's Coulomb friction, when known: the controller's
-            force integral then stays slower than its inner loop (see `_adaptive_law`) [N].
+            force integral then stays slower than its inner loop (see `_adaptive_law`) and
+            the inner loop feeds it forward (`_inner_loop.friction_feedforward`) [N].
     """
 
     mass_kg: float

@@ -151,7 +151,8 @@ def test_the_rule_keeps_the_impact_on_the_stiffest_surface_under_the_setpoint(
 ) -> None:
     # The nonlinear cylinder meets the surface with the pressure force that moved the piston
     # against its Coulomb friction (0.92 N at 1.2 mm/s) and the inner loop filled against the
-    # impact's deceleration: 2.57 N 21 ms after the contact.
+    # impact's deceleration: 2.57 N 21 ms after the contact (2.34 N since the friction
+    # feedforward's kick at the impact, `_inner_loop.friction_feedforward`).
     assert _first_contact_peak_N(monkeypatch, "nonlinear", True) <= 2.0 * 1.01
-    assert _first_contact_peak_N(monkeypatch, "nonlinear", False) > 2.0 * 1.25
+    assert _first_contact_peak_N(monkeypatch, "nonlinear", False) > 2.0 * 1.15
     assert _first_contact_peak_N(monkeypatch, "stated", True) <= 2.0 * 1.01
