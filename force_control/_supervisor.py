@@ -465,6 +465,20 @@ def raise_to_tracked(p: np.ndarray, s: np.ndarray) -> None:
 
 
 @njit(inline=True)
+def retreat_reading(k_new: float, k_s: float) -> float:
+    """The secant re-measured over a retreat (force and piston both back): never softer.
+
+    A surface that stiffens under a held force (1e4 -> 1e5 N/m over 2 s at F_d 25: the force
+    rises at 110 N/s at the ramp's start) or one that approaches pushes the piston back, and
+    the force falls by far less than the piston's retreat times the stiffness: the surface
+    follows the piston up. The window read 3x softer (10876 -> 3625 N/m on 13600), the law's
+    gain went 3.7x too high and the loop rang, 6.96 N off F_d (2.69 N with the rule). A
+    surface that went softer is read as the piston goes deeper (`observe_contact`).
+    """
+    return max(k_new, k_s)
+
+
+@njit(inline=True)
 def detect_touch(p: np.ndarray, s: np.ndarray, f: float) -> None:
     """Out of contact: does the pad still touch a surface, under the contact threshold?
 
@@ -572,6 +586,9 @@ def observe_contact(p: np.ndarray, s: np.ndarray, f: float, y: float) -> bool:
                     # window read k_max (the law's gain 10x too low: a surface approaching
                     # at 2 mm/s held the force at the cap, 10 N over F_d).
                     k_new = min(max(k_new, k_s / SECANT_RATIO), SECANT_RATIO * k_s)
+                    if dy < 0.0:
+                        # A retreat never reads softer (`retreat_reading`).
+                        k_new = retreat_reading(k_new, k_s)
                 s[S_SECANT_SET] = 1.0
             elif df < 0.0:
                 # The surface went softer under the pad (or receded): at most the default, but

@@ -168,3 +168,12 @@ def test_a_force_that_rises_at_once_with_the_piston_pushed_back_is_a_stiffer_sur
     _tracked(ps, ss, [(4.0, y)] * 400)
     sup.observe_contact(ps, ss, 9.0, y - 1.0e-6)
     np.testing.assert_allclose(ss[sup.S_K_SECANT], 3000.0 * sup.SECANT_RATIO)
+
+
+def test_a_retreat_never_reads_the_secant_softer() -> None:
+    # The force falls 2.1 N while the piston retreats 200 um (a surface that stiffens or
+    # approaches follows the piston up): 10500 N/m, 3x softer than the secant; it holds.
+    k_s = _secant_after_rise(3.0e4, -2.1, -200.0e-6)
+    np.testing.assert_allclose(k_s, 3.0e4)
+    # Stiffer over a retreat (2.1 N over 50 um, 42000 N/m) is taken as it is.
+    np.testing.assert_allclose(_secant_after_rise(3.0e4, -2.1, -50.0e-6), 4.2e4)

@@ -43,7 +43,7 @@ KNOWN_FAILURES: dict[str, dict[tuple[str, str, str], float]] = {
             "stiffness ramp",
             "10000 -> 100000 N/m over 2 s, F_d 25",
             "max abs error while it changes [N]",
-        ): 6.96,
+        ): 2.69,
         (
             "stiffness ramp",
             "100000 -> 10000 N/m over 2 s, F_d 25",
@@ -51,7 +51,6 @@ KNOWN_FAILURES: dict[str, dict[tuple[str, str, str], float]] = {
         ): 4.3,
         ("stiffness ramp", "100000 -> 10000 N/m over 2 s, F_d 25", "max abs error after [N]"): 1.49,
         ("moving surface", "receding 2 mm/s, k_e 30000, F_d 2", "max abs error [N]"): 2,
-        ("moving surface", "approaching 5 mm/s, k_e 30000, F_d 2", "max abs error [N]"): 5.18,
     },
     "nonlinear": {
         ("stiffness change", "x10 at k_e 3000, F_d 25, over 50 ms", "settle ±0.5 N [s]"): 0.519,
@@ -70,7 +69,7 @@ KNOWN_FAILURES: dict[str, dict[tuple[str, str, str], float]] = {
             "10000 -> 100000 N/m over 2 s, F_d 10",
             "max abs error while it changes [N]",
         ): 2.91,
-        ("stiffness ramp", "10000 -> 100000 N/m over 2 s, F_d 10", "max abs error after [N]"): 1.2,
+        ("stiffness ramp", "10000 -> 100000 N/m over 2 s, F_d 10", "max abs error after [N]"): 1.24,
         (
             "stiffness ramp",
             "100000 -> 10000 N/m over 2 s, F_d 10",
@@ -81,8 +80,7 @@ KNOWN_FAILURES: dict[str, dict[tuple[str, str, str], float]] = {
             "stiffness ramp",
             "10000 -> 100000 N/m over 2 s, F_d 25",
             "max abs error while it changes [N]",
-        ): 5.96,
-        ("stiffness ramp", "10000 -> 100000 N/m over 2 s, F_d 25", "max abs error after [N]"): 2.18,
+        ): 3.86,
         (
             "stiffness ramp",
             "100000 -> 10000 N/m over 2 s, F_d 25",
