@@ -34,7 +34,9 @@ jump) reads SECANT_RATIO stiffer, at most once in STIFFER_JUMP_GAP_S. A stiffnes
 tracker (`track_stiffness`: a Kalman filter of the stiffness and of the force change the
 surface makes, from the piston's own motion) bounds every softer reading once it knows the
 stiffness (a receding surface reads as softer), and a force that falls at once with the piston
-still is a softer surface whichever way the piston was seen to move. It is measured, not
+still is a softer surface whichever way the piston was seen to move. A retreat (force and
+piston both back) never reads softer while the force is not RETREAT_UNDER_N under the setpoint:
+a surface that stiffens or approaches follows the piston up. It is measured, not
 estimated, and it plays no part in any bound.
 
 `supervise_valve` bounds the valve command so that the pressure force F_p (the observer's,
@@ -155,7 +157,8 @@ S_TOUCHING = 31  # 1 once it found the pad still touching (until the next contac
 S_T_SOFTER = 32  # time since the secant was last lowered in this contact [s]
 S_T_WINDOW = 33  # age of the secant's present window [s]
 S_T_STIFFER = 34  # time since a jump last read the secant stiffer [s]
-N_STATE = 35
+S_F_D = 35  # the (shaped) setpoint of the last sample (`supervise_reference`) [N]
+N_STATE = 36
 
 LIFT_OFF_SHARE = 2.0
 """A contact that ends from a force of at least this times the contact threshold (to under half
@@ -219,6 +222,10 @@ sample: a window kept open through a hold mixes the hold's slow creep with what 
 A surface that started approaching at 2 mm/s on 3e4 N/m read 3x stiffer from a window opened
 1.5 s before (the piston still 5 um deeper than then, the force 2 N higher): the law's gain
 went 3x too low, 2.85 N off F_d. A 20 N/s setpoint ramp changes the force by 2 N in 0.1 s."""
+
+RETREAT_UNDER_N = 1.0
+"""A retreat reads the secant softer only with the force this far [N] under the setpoint (10x
+the noise's rms; `retreat_reading`)."""
 
 STIFFER_JUMP_GAP_S = 0.05
 """A force that rose at once reads the secant stiffer at most once in this time [s]: the tracker
@@ -465,17 +472,23 @@ def raise_to_tracked(p: np.ndarray, s: np.ndarray) -> None:
 
 
 @njit(inline=True)
-def retreat_reading(k_new: float, k_s: float) -> float:
-    """The secant re-measured over a retreat (force and piston both back): never softer.
+def retreat_reading(k_new: float, k_s: float, f: float, f_d: float) -> float:
+    """The secant re-measured over a retreat (force and piston both back) [N/m].
+
+    Never softer while the force f is not RETREAT_UNDER_N under the setpoint f_d [N]:
 
     A surface that stiffens under a held force (1e4 -> 1e5 N/m over 2 s at F_d 25: the force
     rises at 110 N/s at the ramp's start) or one that approaches pushes the piston back, and
     the force falls by far less than the piston's retreat times the stiffness: the surface
     follows the piston up. The window read 3x softer (10876 -> 3625 N/m on 13600), the law's
     gain went 3.7x too high and the loop rang, 6.96 N off F_d (2.69 N with the rule). A
-    surface that went softer is read as the piston goes deeper (`observe_contact`).
+    surface that went softer is read as the piston goes deeper (`observe_contact`). A
+    retreat that goes on with the force under the setpoint is not the loop's answer to the
+    pressure, and the secant may be too stiff: a surface approaching at 5 mm/s on 1e5 N/m
+    read 3x stiffer at its start (3e5 N/m); held there, the loop retreated with the force
+    at 1.6 N for 2 s (F_d 40, nonlinear; 7.85 N off F_d without the rule).
     """
-    return max(k_new, k_s)
+    return max(k_new, k_s) if f > f_d - RETREAT_UNDER_N else k_new
 
 
 @njit(inline=True)
@@ -587,8 +600,8 @@ def observe_contact(p: np.ndarray, s: np.ndarray, f: float, y: float) -> bool:
                     # at 2 mm/s held the force at the cap, 10 N over F_d).
                     k_new = min(max(k_new, k_s / SECANT_RATIO), SECANT_RATIO * k_s)
                     if dy < 0.0:
-                        # A retreat never reads softer (`retreat_reading`).
-                        k_new = retreat_reading(k_new, k_s)
+                        # A retreat from a force not under the setpoint (`retreat_reading`).
+                        k_new = retreat_reading(k_new, k_s, f, s[S_F_D])
                 s[S_SECANT_SET] = 1.0
             elif df < 0.0:
                 # The surface went softer under the pad (or receded): at most the default, but
@@ -665,6 +678,7 @@ def supervise_reference(
     contact = s[S_CONTACT] > 0.5
     previous = s[S_Y_R]
     s[S_HOLDING] = 0.0
+    s[S_F_D] = f_d
     if f_d >= f_set - LOAD_DONE_N or (not contact and s[S_T_LOST] > TOUCH_TIME_S):
         s[S_LOADING] = 0.0  # loaded, or lost (a bounce on the first impact is not a loss)
     if f_d <= p[P_CONTACT_N]:

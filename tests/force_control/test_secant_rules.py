@@ -170,10 +170,22 @@ def test_a_force_that_rises_at_once_with_the_piston_pushed_back_is_a_stiffer_sur
     np.testing.assert_allclose(ss[sup.S_K_SECANT], 3000.0 * sup.SECANT_RATIO)
 
 
-def test_a_retreat_never_reads_the_secant_softer() -> None:
-    # The force falls 2.1 N while the piston retreats 200 um (a surface that stiffens or
-    # approaches follows the piston up): 10500 N/m, 3x softer than the secant; it holds.
-    k_s = _secant_after_rise(3.0e4, -2.1, -200.0e-6)
-    np.testing.assert_allclose(k_s, 3.0e4)
+def _secant_after_retreat(fall_N: float, travel_m: float, f_d: float) -> float:
+    """The secant (3e4 N/m) after the force fell by fall_N over 10 samples as the piston
+    retreated travel_m, under a setpoint f_d [N] (the force starts at 10 N)."""
+    ps, ss, y = _in_contact(3.0e4)
+    for i in range(1, 11):
+        ss[sup.S_F_D] = f_d  # as supervise_reference leaves it each sample
+        sup.observe_contact(ps, ss, 10.0 - fall_N * i / 10, y - travel_m * i / 10)
+    return float(ss[sup.S_K_SECANT])
+
+
+def test_a_retreat_reads_the_secant_softer_only_under_the_setpoint() -> None:
+    # The force falls 10 -> 7.9 N while the piston retreats 200 um (a surface that stiffens
+    # or approaches follows the piston up): 10500 N/m, 3x softer than the secant. From over
+    # the setpoint (F_d 8.5) the secant holds; a retreat that goes on with the force more
+    # than RETREAT_UNDER_N under it (F_d 10) is read as it is.
+    np.testing.assert_allclose(_secant_after_retreat(2.1, 200.0e-6, 8.5), 3.0e4)
+    np.testing.assert_allclose(_secant_after_retreat(2.1, 200.0e-6, 10.0), 1.05e4)
     # Stiffer over a retreat (2.1 N over 50 um, 42000 N/m) is taken as it is.
-    np.testing.assert_allclose(_secant_after_rise(3.0e4, -2.1, -50.0e-6), 4.2e4)
+    np.testing.assert_allclose(_secant_after_retreat(2.1, 50.0e-6, 8.5), 4.2e4)

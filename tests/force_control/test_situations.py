@@ -80,7 +80,7 @@ KNOWN_FAILURES: dict[str, dict[tuple[str, str, str], float]] = {
             "stiffness ramp",
             "10000 -> 100000 N/m over 2 s, F_d 25",
             "max abs error while it changes [N]",
-        ): 3.86,
+        ): 3.82,
         (
             "stiffness ramp",
             "100000 -> 10000 N/m over 2 s, F_d 25",
