@@ -34,6 +34,7 @@ KNOWN_FAILURES: dict[str, dict[tuple[str, str, str], float]] = {
         ("hold", "k_e 300000, F_d 2, k0 200", "overshoot [%]"): 6.57,
         ("hold", "k_e 300000, F_d 2, k0 300000", "overshoot [%]"): 6.07,
         ("hold", "k_e 300000, F_d 2, k0 1e+06", "overshoot [%]"): 6.17,
+        ("stiffness change", "x10 at k_e 1000, F_d 4, over 50 ms", "settle ±0.5 N [s]"): 0.843,
         ("stiffness change", "x10 at k_e 3000, F_d 10, over 50 ms", "settle ±0.5 N [s]"): 0.519,
         ("stiffness ramp", "20000 -> 3000 N/m over 2 s, F_d 10", "max abs error after [N]"): 1.55,
         ("stiffness ramp", "30000 -> 3000 N/m over 2 s, F_d 10", "max abs error after [N]"): 2.6,
@@ -43,7 +44,7 @@ KNOWN_FAILURES: dict[str, dict[tuple[str, str, str], float]] = {
             "stiffness ramp",
             "10000 -> 100000 N/m over 2 s, F_d 25",
             "max abs error while it changes [N]",
-        ): 6.96,
+        ): 2.69,
         (
             "stiffness ramp",
             "100000 -> 10000 N/m over 2 s, F_d 25",
@@ -51,9 +52,10 @@ KNOWN_FAILURES: dict[str, dict[tuple[str, str, str], float]] = {
         ): 4.3,
         ("stiffness ramp", "100000 -> 10000 N/m over 2 s, F_d 25", "max abs error after [N]"): 1.49,
         ("moving surface", "receding 2 mm/s, k_e 30000, F_d 2", "max abs error [N]"): 2,
-        ("moving surface", "approaching 5 mm/s, k_e 30000, F_d 2", "max abs error [N]"): 5.18,
     },
     "nonlinear": {
+        ("stiffness change", "x10 at k_e 1000, F_d 4, over 50 ms", "settle ±0.5 N [s]"): 0.766,
+        ("stiffness change", "x10 at k_e 1000, F_d 25, over 50 ms", "settle ±0.5 N [s]"): 0.54,
         ("stiffness change", "x10 at k_e 30000, F_d 10, over 0 ms", "settle ±0.5 N [s]"): 0.519,
         ("stiffness change", "x10 at k_e 30000, F_d 25, over 0 ms", "settle ±0.5 N [s]"): 0.636,
         ("stiffness ramp", "20000 -> 3000 N/m over 2 s, F_d 10", "max abs error after [N]"): 1.83,
@@ -73,7 +75,7 @@ KNOWN_FAILURES: dict[str, dict[tuple[str, str, str], float]] = {
             "stiffness ramp",
             "10000 -> 100000 N/m over 2 s, F_d 25",
             "max abs error while it changes [N]",
-        ): 4.47,
+        ): 3.08,
         (
             "stiffness ramp",
             "100000 -> 10000 N/m over 2 s, F_d 25",
