@@ -25,7 +25,10 @@ setpoint falls under the quiet gain's 5 N on the 2e4 N/m plate: mean 5.95411 -> 
 retaken in session 11 after the secant's window age, the stiffer jump, v_s's excess gain, the
 touch test and the tracked-stiffness raise (only force figures, the removal's last digits and
 k_e_hat: polish rms 0.45152 -> 0.45240 N, peak 10.1034 -> 10.1035 N, outside the band 0.280 ->
-0.286 s; the trajectory is identical).
+0.286 s; the trajectory is identical); retaken in session 12 after the inner loop's friction
+feedforward, the throw rules and the retreat's secant reading (only force figures, the removal's
+last digits and k_e_hat: polish rms 0.45240 -> 0.45175 N, peak 10.1035 N, outside the band
+0.286 -> 0.282 s; the trajectory is identical).
 Runtimes, the job's source path and the program's hash (its header names the job file) are
 left out; every other number of report.json is kept, with every 5000th trajectory and force row.
 """
