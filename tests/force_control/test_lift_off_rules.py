@@ -12,7 +12,7 @@ lift-off situations (3e3-3e5 N/m, both plants, 5 noise seeds) are in test_situat
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 
 import numpy as np
 import pytest
@@ -22,16 +22,12 @@ from force_control import _supervisor as sup
 from force_control.scenario import parse_scenario
 from force_control.situations import build_cases, build_scenario_table
 
-Y0 = 0.002  # the surface [m]
+Y0 = 0.002  # the surface [m] (the conftest's lift_off fixture: SURFACE_M)
 MARGIN_N = 5.0
 K_MAX = 3.0e5
 
-
-def _supervisor() -> tuple[np.ndarray, np.ndarray]:
-    p = ForceController(ControllerConfig()).parameters[3].copy()
-    s = np.zeros(sup.N_STATE)
-    sup.reset_supervisor(p, s, 0.0)
-    return p, s
+Supervisor = Callable[..., tuple[np.ndarray, np.ndarray]]  # the conftest's fixtures
+LiftOff = Callable[..., float]
 
 
 def _observe(p: np.ndarray, s: np.ndarray, samples: Iterator[tuple[float, float]]) -> None:
@@ -39,34 +35,29 @@ def _observe(p: np.ndarray, s: np.ndarray, samples: Iterator[tuple[float, float]
         sup.observe_contact(p, s, f, y)
 
 
-def _lift_off(p: np.ndarray, s: np.ndarray) -> float:
-    """10 N on 3e5 N/m, then the surface leaves: returns the last position in contact."""
-    y = Y0 + 10.0 / K_MAX
-    _observe(p, s, iter([(10.0, y)] * 5 + [(0.0, y)]))
-    return y
-
-
-def test_a_lift_off_is_told_from_a_fading_force_and_from_a_throw() -> None:
-    p, s = _supervisor()
-    _lift_off(p, s)
+def test_a_lift_off_is_told_from_a_fading_force_and_from_a_throw(
+    supervisor: Supervisor, lift_off: LiftOff
+) -> None:
+    p, s = supervisor()
+    lift_off(p, s)
     assert s[sup.S_CONTACT] == 0.0
     assert s[sup.S_LIFTED] == 1.0
     # A force that fades through the threshold (a surface gone softer under the pad).
-    p, s = _supervisor()
+    p, s = supervisor()
     _observe(p, s, iter([(f, Y0) for f in (1.5, 1.2, 0.9, 0.7, 0.55, 0.4)]))
     assert s[sup.S_CONTACT] == 0.0
     assert s[sup.S_LIFTED] == 0.0
     # Thrown off a surface that jumped stiffer: 12 N lost in the last sample in contact.
-    p, s = _supervisor()
+    p, s = supervisor()
     forces = (10.0, 30.0, 20.0, 8.0, 0.0)
     positions = (2.10e-3, 2.09e-3, 2.06e-3, 2.03e-3, 2.00e-3)
     _observe(p, s, zip(forces, positions, strict=True))
     assert s[sup.S_CONTACT] == 0.0
     assert s[sup.S_LIFTED] == 0.0
     # Switched off: no loss is a lift-off.
-    p, s = _supervisor()
+    p, s = supervisor()
     p[sup.P_LIFT_OFF_N] = math.inf
-    _lift_off(p, s)
+    lift_off(p, s)
     assert s[sup.S_LIFTED] == 0.0
 
 
@@ -79,26 +70,30 @@ def _hold(p: np.ndarray, s: np.ndarray, y: float, samples: int = 100) -> float:
     return y_r
 
 
-def test_after_a_lift_off_the_hold_does_not_creep() -> None:
-    p, s = _supervisor()
-    y_last = _lift_off(p, s)
+def test_after_a_lift_off_the_hold_does_not_creep(
+    supervisor: Supervisor, lift_off: LiftOff
+) -> None:
+    p, s = supervisor()
+    y_last = lift_off(p, s)
     s[sup.S_Y_R] = y_last
     assert _hold(p, s, y_last) == pytest.approx(y_last, abs=1e-12)
     assert s[sup.S_HOLDING] == 1.0
     # Any other loss (and a lift-off with the rule off) creeps margin / k_max deeper:
     # 5 N on a 3e5 N/m surface that comes back where it was.
-    p, s = _supervisor()
+    p, s = supervisor()
     p[sup.P_LIFT_OFF_N] = math.inf
-    y_last = _lift_off(p, s)
+    y_last = lift_off(p, s)
     s[sup.S_Y_R] = y_last
     assert _hold(p, s, y_last) == pytest.approx(y_last + MARGIN_N / K_MAX, abs=1e-12)
     assert s[sup.S_HOLDING] == 0.0
 
 
-def test_a_pad_pushed_far_up_soon_after_the_loss_was_thrown_not_lifted() -> None:
-    p, s = _supervisor()
+def test_a_pad_pushed_far_up_soon_after_the_loss_was_thrown_not_lifted(
+    supervisor: Supervisor, lift_off: LiftOff
+) -> None:
+    p, s = supervisor()
     dt, lead = p[sup.P_DT], p[sup.P_LEAD]
-    y_last = _lift_off(p, s)
+    y_last = lift_off(p, s)
     s[sup.S_Y_R] = y_last
     assert s[sup.S_LIFTED] == 1.0
     # 5 ms after the loss the piston is 1.5 leads above the reference: a surface that leaves
@@ -115,8 +110,8 @@ def test_a_pad_pushed_far_up_soon_after_the_loss_was_thrown_not_lifted() -> None
     assert (y_r - y) / dt == pytest.approx(brake)
     # Later than the throw window, a piston that far up is no evidence of a throw: the
     # lift-off's hold stands and the reference comes back at the approach speed.
-    p, s = _supervisor()
-    y_last = _lift_off(p, s)
+    p, s = supervisor()
+    y_last = lift_off(p, s)
     s[sup.S_Y_R] = y_last
     while s[sup.S_T_LOST] < sup.THROW_WINDOW_S:
         sup.observe_contact(p, s, 0.0, y_last)
@@ -130,9 +125,11 @@ def _valve(p: np.ndarray, s: np.ndarray, u: float, f_p: float, y: float) -> floa
     return sup.supervise_valve(p, s, u, 10.0, 0.0, f_p, 0.0, y)
 
 
-def test_after_a_lift_off_the_valve_vents_within_a_sample_and_does_not_fill() -> None:
-    p, s = _supervisor()
-    y_last = _lift_off(p, s)
+def test_after_a_lift_off_the_valve_vents_within_a_sample_and_does_not_fill(
+    supervisor: Supervisor, lift_off: LiftOff
+) -> None:
+    p, s = supervisor()
+    y_last = lift_off(p, s)
     s[sup.S_Y_R] = y_last
     _hold(p, s, y_last, 1)
     g, dt = p[sup.P_GAIN], p[sup.P_DT]

@@ -11,11 +11,15 @@ ramp" rows (test_situations.py).
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import pytest
 
 from force_control import ControllerConfig, ForceController
 from force_control import _supervisor as sup
+
+InContact = Callable[..., tuple[np.ndarray, np.ndarray, float]]  # the conftest's fixture
 
 
 def _state(k_s: float, k_t: float, sd: float) -> tuple[np.ndarray, np.ndarray]:
@@ -55,34 +59,25 @@ def test_the_raise_stops_at_the_stiffness_range() -> None:
     assert s[sup.S_K_SECANT] == high
 
 
-def _in_contact(k_s: float) -> tuple[np.ndarray, np.ndarray, float]:
-    """Supervisor parameters, a state in contact at 10 N with a measured secant k_s, the piston."""
-    p = ForceController(ControllerConfig()).parameters[3]
-    s = np.zeros(sup.N_STATE)
-    sup.reset_supervisor(p, s, 0.0)
-    y = 0.0023
-    sup.observe_contact(p, s, 10.0, y)  # onset
-    s[sup.S_K_SECANT], s[sup.S_SECANT_SET] = k_s, 1.0
-    return p, s, y
-
-
-def _secant_after_fall(k_s: float, fall_N: float, travel_m: float) -> tuple[float, np.ndarray]:
+def _secant_after_fall(
+    in_contact: InContact, k_s: float, fall_N: float, travel_m: float
+) -> tuple[float, np.ndarray]:
     """The secant after the force fell by fall_N over 20 samples as the piston went travel_m
     deeper [N/m], and the state."""
-    p, s, y = _in_contact(k_s)
+    p, s, y = in_contact(k_s)
     for i in range(1, 21):
         sup.observe_contact(p, s, 10.0 - fall_N * i / 20, y + travel_m * i / 20)
     return float(s[sup.S_K_SECANT]), s
 
 
-def test_a_softer_reading_restarts_the_holdoff_clock() -> None:
+def test_a_softer_reading_restarts_the_holdoff_clock(in_contact: InContact) -> None:
     # 2.5 N fallen while the piston went 0.3 mm deeper: read softer (at most SECANT_RATIO) ...
-    k_s, s = _secant_after_fall(21655.0, 2.5, 0.3e-3)
+    k_s, s = _secant_after_fall(in_contact, 21655.0, 2.5, 0.3e-3)
     np.testing.assert_allclose(k_s, 21655.0 / sup.SECANT_RATIO)
     # ... and the tracker may not raise it back for a while: the clock restarted at the reading.
     assert s[sup.S_T_SOFTER] < 0.1 * sup.RAISE_HOLDOFF_S
     # A fall under the re-measure's step reads nothing and the clock runs on.
-    k_s, s = _secant_after_fall(21655.0, 1.5, 0.3e-3)
+    k_s, s = _secant_after_fall(in_contact, 21655.0, 1.5, 0.3e-3)
     assert k_s == 21655.0
     assert s[sup.S_T_SOFTER] > 0.015
 

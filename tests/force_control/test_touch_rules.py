@@ -11,6 +11,7 @@ loss), then in the closed loop on the table's 1e5 -> 1e3 N/m drop with the test 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -20,26 +21,19 @@ from force_control import _supervisor as sup
 from force_control.scenario import parse_scenario
 from force_control.situations import build_cases, build_scenario_table, evaluate
 
-Y0 = 0.002  # the surface [m]
 K_E = 3.0e5  # [N/m]
 F_D = 10.0  # [N]
 NOISE_N = 0.1  # the table's force noise [N]
 DT = 1.0e-3  # the controller's sample [s]
+NOISY = ControllerConfig(sensor=ForceSensorParams(noise_rms_N=NOISE_N))
+
+Supervisor = Callable[..., tuple[np.ndarray, np.ndarray]]  # the conftest's fixtures
+LiftOff = Callable[..., float]
 
 
-def _supervisor(noise_rms_N: float = NOISE_N) -> tuple[np.ndarray, np.ndarray]:
-    config = ControllerConfig(sensor=ForceSensorParams(noise_rms_N=noise_rms_N))
-    p = ForceController(config).parameters[3].copy()
-    s = np.zeros(sup.N_STATE)
-    sup.reset_supervisor(p, s, 0.0)
-    return p, s
-
-
-def _lose_contact(p: np.ndarray, s: np.ndarray) -> float:
+def _lose_contact(lift_off: LiftOff, p: np.ndarray, s: np.ndarray) -> float:
     """F_D on K_E, then the force falls at once (a lift-off): the last position in contact."""
-    y = Y0 + F_D / K_E
-    for f in (F_D,) * 5 + (0.0,):
-        sup.observe_contact(p, s, f, y)
+    y = lift_off(p, s, F_D, K_E)
     s[sup.S_Y_R] = y
     assert s[sup.S_LIFTED] == 1.0
     return y
@@ -61,20 +55,20 @@ def _after_loss(p: np.ndarray, s: np.ndarray, y: float, forces: np.ndarray) -> t
 
 @pytest.mark.parametrize(("touch_N", "within_s"), [(0.02, 1.5), (0.04, 0.5), (0.3, 0.06)])
 def test_a_pad_still_touching_under_the_threshold_is_found_and_searched_from(
-    touch_N: float, within_s: float
+    touch_N: float, within_s: float, supervisor: Supervisor, lift_off: LiftOff
 ) -> None:
     rng = np.random.default_rng(1)
     for _ in range(5):
-        p, s = _supervisor()
-        y_last = _lose_contact(p, s)
+        p, s = supervisor(NOISY)
+        y_last = _lose_contact(lift_off, p, s)
         forces = touch_N + NOISE_N * rng.standard_normal(int(within_s / DT))
         found, y_r = _after_loss(p, s, y_last, forces)
         assert found <= within_s
         assert y_r > y_last  # searching deeper, not held
     # Switched off (no alarm): the hold after a lift-off, at the last position in contact.
-    p, s = _supervisor()
+    p, s = supervisor(NOISY)
     p[sup.P_TOUCH_ALARM_N] = math.inf
-    y_last = _lose_contact(p, s)
+    y_last = _lose_contact(lift_off, p, s)
     forces = 0.04 + NOISE_N * rng.standard_normal(2000)
     assert _after_loss(p, s, y_last, forces) == (math.inf, pytest.approx(y_last, abs=1e-12))
     # The 50 ms mean the test replaced never passed its 0.15 N on 0.04 N of touch.
@@ -85,17 +79,19 @@ def test_a_pad_still_touching_under_the_threshold_is_found_and_searched_from(
 
 
 @pytest.mark.parametrize("sample_rate_hz", [0.0, 250.0])
-def test_noise_alone_is_no_touch_over_a_ten_second_hold(sample_rate_hz: float) -> None:
+def test_noise_alone_is_no_touch_over_a_ten_second_hold(
+    sample_rate_hz: float, supervisor: Supervisor, lift_off: LiftOff
+) -> None:
     """0.1 N of white noise, read every sample or held over 4 samples (its sum's variance 4x,
     which the alarm takes from the sensor's lag): the hold stays where the contact was lost."""
     rng = np.random.default_rng(7)
     for _ in range(5):
-        p, s = _supervisor()
+        p, s = supervisor(NOISY)
         if sample_rate_hz > 0.0:
             sensor = ForceSensorParams(noise_rms_N=NOISE_N, sample_rate_hz=sample_rate_hz)
             lag = -math.expm1(-DT / sensor.compute_lag_s(1.0 / DT))
             sup.build_touch_test(p, DT, lag, NOISE_N)
-        y_last = _lose_contact(p, s)
+        y_last = _lose_contact(lift_off, p, s)
         hold = round(1.0 / (DT * sample_rate_hz)) if sample_rate_hz > 0.0 else 1
         n = round(p[sup.P_SEARCH_DELAY] / DT) - 10  # the hold, short of its search
         noise = np.repeat(NOISE_N * rng.standard_normal(n // hold + 1), hold)[:n]
@@ -104,9 +100,9 @@ def test_noise_alone_is_no_touch_over_a_ten_second_hold(sample_rate_hz: float) -
         assert y_r == pytest.approx(y_last, abs=1e-12)
 
 
-def test_the_touch_test_counts_from_each_loss() -> None:
-    p, s = _supervisor()
-    y_last = _lose_contact(p, s)
+def test_the_touch_test_counts_from_each_loss(supervisor: Supervisor, lift_off: LiftOff) -> None:
+    p, s = supervisor(NOISY)
+    y_last = _lose_contact(lift_off, p, s)
     found, _ = _after_loss(p, s, y_last, np.full(200, 0.3))
     assert found <= 0.05
     # In contact again, then lost again: nothing touches now.
@@ -157,12 +153,14 @@ def test_a_lift_off_on_the_stiffest_surface_still_re_contacts_within_the_margin(
             assert float(np.max(trace.f_contact_N[back])) <= F_D + 5.0
 
 
-def test_a_touch_is_searched_from_at_the_impact_speed_of_the_stiffness_measured() -> None:
+def test_a_touch_is_searched_from_at_the_impact_speed_of_the_stiffness_measured(
+    supervisor: Supervisor, lift_off: LiftOff
+) -> None:
     """1e5 N/m measured before the loss: sqrt(3e5 / 1e5) times the approach speed (F_d 10 N,
     over the margin: not scaled down), where the hold's search after 10 s uses the approach
     speed."""
-    p, s = _supervisor()
-    y_last = _lose_contact(p, s)
+    p, s = supervisor(NOISY)
+    y_last = _lose_contact(lift_off, p, s)
     s[sup.S_K_SECANT] = 1.0e5
     found, y_r = _after_loss(p, s, y_last, np.full(100, 0.3))
     assert found <= 0.05
