@@ -17,10 +17,11 @@ never the law's estimates k_e_hat, y_e_hat. Two hooks:
   contact (creeping impact margin / k_max deeper; after a lift-off not at all) for
   `search_delay`, then searches at most `search_extension` beyond it; a pad found still
   touching under the threshold (`detect_touch`) ends the hold at once; a piston more than
-  `lead` behind the reference (thrown off) restarts it from where it is (within
-  THROW_WINDOW_S of the loss that loss was a throw, whatever it looked like), and after a
-  throw the reference comes back to the hold no faster than the viscous friction could brake,
-  and searches on from it at once;
+  `lead` behind the reference (thrown off) restarts it from where it is; a piston more than
+  `lead` above where the contact was lost within THROW_WINDOW_S of the loss was thrown,
+  whatever the loss looked like; after a throw the reference comes back to the hold no faster
+  than the viscous friction could brake, and searches on from it at once, within the hold's
+  time no deeper than (setpoint + margin) / the secant before the throw;
 - in contact it deepens at most at the contact speed and retreats at most four times as
   fast; while the valve bound below cuts the command it does not run ahead of the piston.
 
@@ -63,7 +64,8 @@ setpoint while the measured force is above it, and the capped reference is put b
 piston. The nonlinear cylinder meets the surface with the pressure force that moved it
 against its Coulomb friction (0.92 N at 1.2 mm/s, which the observer, without friction,
 reads as 0.1 N), and the inner loop's acceleration feedback fills against the impact's
-deceleration: F_d = 2 N on 3e5 N/m peaked at 2.57 N 21 ms after the contact (2.00 N with it).
+deceleration: F_d = 2 N on 3e5 N/m peaked at 2.57 N 21 ms after the contact (2.34 N since the
+inner loop feeds the friction forward; 2.00 N with the rule).
 
 The approach speed is chosen so that an impact on the stiffest surface of the range stays
 within a margin of the setpoint: a mass M at speed v on a spring k peaks at v sqrt(k M).
@@ -263,7 +265,9 @@ readings: 20 um of noise at 5 kHz fired it 240 times in a hold, review of sessio
 
 THROW_WINDOW_S = 0.05
 """A throw is told in contact or within this after its loss (the flight to the top stop takes
-about 5 ms), never out of contact (a reset to the wrong position read as one)."""
+about 5 ms), never out of contact (a reset to the wrong position read as one): by the valve
+(a piston going up faster than the throw speed) and by the reference (a piston more than the
+lead above where the contact was lost: a loss taken for a lift-off was a throw)."""
 
 BRAKE_SHARE = 0.5
 """After a throw the reference comes back to the hold at most at this share of the speed the
@@ -487,8 +491,9 @@ def retreat_reading(k_new: float, k_s: float, f: float, f_d: float) -> float:
     surface that went softer is read as the piston goes deeper (`observe_contact`). A
     retreat that goes on with the force under the setpoint is not the loop's answer to the
     pressure, and the secant may be too stiff: a surface approaching at 5 mm/s on 1e5 N/m
-    read 3x stiffer at its start (3e5 N/m); held there, the loop retreated with the force
-    at 1.6 N for 2 s (F_d 40, nonlinear; 7.85 N off F_d without the rule).
+    read 3x stiffer at its start (3e5 N/m); held there by this rule without its exception,
+    the loop retreated with the force at 1.6 N, 38 N under F_d 40, for 2 s (nonlinear; main,
+    without the rule: 7.85 N off F_d).
     """
     return max(k_new, k_s) if f > f_d - RETREAT_UNDER_N else k_new
 
@@ -710,13 +715,14 @@ def supervise_reference(
                 # thrown to the top stop back at 0.1-0.2 m/s, which the real cylinder cannot
                 # brake: 3000 -> 3e5 N/m at F_d 20, re-contact at 113 N.
                 previous = y
-                if s[S_T_LOST] < THROW_WINDOW_S:
-                    # So soon after the loss, that was a throw, whatever the last samples
-                    # looked like: a surface that leaves the pad does not push it up. A soft
-                    # surface's spring throws the pad off slowly (x10 at 1000 N/m, F_d 4 N:
-                    # 1.7 N in the last sample, taken for a lift-off, held there and came back
-                    # at the approach speed from the top stop, 2.8 s to settle).
-                    s[S_THROWN], s[S_LIFTED] = 1.0, 0.0
+            if 0.0 <= s[S_T_LOST] < THROW_WINDOW_S and y < s[S_Y_LAST] - p[P_LEAD]:
+                # The piston more than the lead above where the contact was lost, so soon
+                # after the loss: that was a throw, whatever the last samples looked like (a
+                # surface that leaves the pad does not push it up). A soft surface's spring
+                # throws the pad off slowly (x10 at 1000 N/m, F_d 4 N, at once: 1.7 N in the
+                # last sample, taken for a lift-off, held there and came back at the approach
+                # speed from the top stop, 2.8 s to settle).
+                s[S_THROWN], s[S_LIFTED] = 1.0, 0.0
             if s[S_THROWN] > 0.5:
                 # ... and come back as fast as the viscous friction alone could stop it
                 # within the distance left to the hold (BRAKE_SHARE).
@@ -747,6 +753,13 @@ def supervise_reference(
                     top = min(top, s[S_Y_LAST] + p[P_HOLD_CREEP])
             else:
                 top = min(top, s[S_Y_LAST] + p[P_SEARCH_EXTENSION])
+                if back and s[S_T_LOST] < p[P_SEARCH_DELAY] and not touching:
+                    # ... but within the hold's time no deeper than the setpoint and the
+                    # margin need on the secant measured before the throw: a surface that
+                    # pushed the pad off and then left, back where the hold put it, meets
+                    # the piston as a search's impact would, not stroke-deep.
+                    k = min(max(s[S_K_SECANT], p[P_K_LOW]), p[P_K_HIGH])
+                    top = min(top, s[S_Y_LAST] + (f_set + p[P_MARGIN]) / k)
         y_r = min(y_r, top)
     else:
         # The reference deepens at most at the contact speed and retreats at most four times

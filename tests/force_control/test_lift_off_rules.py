@@ -121,6 +121,22 @@ def test_a_pad_pushed_far_up_soon_after_the_loss_was_thrown_not_lifted(
     assert (y_r - y) / dt <= p[sup.P_APPROACH_SPEED] * (1.0 + 1e-9)
 
 
+def test_a_lift_off_with_the_reference_ahead_of_the_piston_stays_a_lift_off(
+    supervisor: Supervisor, lift_off: LiftOff
+) -> None:
+    # The law's reference 1.5 leads deeper than the piston, which stays where the surface
+    # left it: the piston was not pushed up, the lift-off's hold stands (no search).
+    p, s = supervisor()
+    y_last = lift_off(p, s)
+    s[sup.S_Y_R] = y_last + 1.5 * p[sup.P_LEAD]
+    for _ in range(4):
+        sup.observe_contact(p, s, 0.0, y_last)
+    y_r = sup.supervise_reference(p, s, y_last + 1.0, 0.0, y_last, 10.0, 10.0)
+    assert s[sup.S_LIFTED] == 1.0
+    assert s[sup.S_THROWN] == 0.0
+    assert y_r == pytest.approx(y_last, abs=1e-12)
+
+
 def _valve(p: np.ndarray, s: np.ndarray, u: float, f_p: float, y: float) -> float:
     return sup.supervise_valve(p, s, u, 10.0, 0.0, f_p, 0.0, y)
 

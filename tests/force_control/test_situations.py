@@ -34,7 +34,6 @@ KNOWN_FAILURES: dict[str, dict[tuple[str, str, str], float]] = {
         ("hold", "k_e 300000, F_d 2, k0 200", "overshoot [%]"): 6.57,
         ("hold", "k_e 300000, F_d 2, k0 300000", "overshoot [%]"): 6.07,
         ("hold", "k_e 300000, F_d 2, k0 1e+06", "overshoot [%]"): 6.17,
-        ("stiffness change", "x10 at k_e 1000, F_d 4, over 50 ms", "settle ±0.5 N [s]"): 0.843,
         ("stiffness change", "x10 at k_e 3000, F_d 10, over 50 ms", "settle ±0.5 N [s]"): 0.519,
         ("stiffness ramp", "20000 -> 3000 N/m over 2 s, F_d 10", "max abs error after [N]"): 1.55,
         ("stiffness ramp", "30000 -> 3000 N/m over 2 s, F_d 10", "max abs error after [N]"): 2.6,
@@ -54,7 +53,7 @@ KNOWN_FAILURES: dict[str, dict[tuple[str, str, str], float]] = {
         ("moving surface", "receding 2 mm/s, k_e 30000, F_d 2", "max abs error [N]"): 2,
     },
     "nonlinear": {
-        ("stiffness change", "x10 at k_e 1000, F_d 4, over 50 ms", "settle ±0.5 N [s]"): 0.766,
+        ("stiffness change", "x10 at k_e 1000, F_d 4, over 50 ms", "settle ±0.5 N [s]"): 0.541,
         ("stiffness change", "x10 at k_e 1000, F_d 25, over 50 ms", "settle ±0.5 N [s]"): 0.54,
         ("stiffness change", "x10 at k_e 30000, F_d 10, over 0 ms", "settle ±0.5 N [s]"): 0.519,
         ("stiffness change", "x10 at k_e 30000, F_d 25, over 0 ms", "settle ±0.5 N [s]"): 0.636,

@@ -147,8 +147,15 @@ def test_after_a_throw_the_search_starts_once_the_piston_is_back_at_the_hold() -
     y = s[sup.S_Y_R] = hold + creep
     y_r = sup.supervise_reference(p, s, 8.0e-3, 0.0, y, 10.0, 10.0)
     assert (y_r - y) / dt == pytest.approx(p[sup.P_APPROACH_SPEED], rel=1e-6)
+    # The search within the hold's time goes no deeper than the setpoint and the margin need
+    # on the secant before the throw (a surface that threw the pad and left).
+    k = min(max(s[sup.S_K_SECANT], p[sup.P_K_LOW]), p[sup.P_K_HIGH])
+    bottom = hold + (10.0 + p[sup.P_MARGIN]) / k
+    y = s[sup.S_Y_R] = bottom
+    assert sup.supervise_reference(p, s, 8.0e-3, 0.0, y, 10.0, 10.0) == pytest.approx(bottom)
     # Any other loss (a fade) holds there until the delay is over.
-    s[sup.S_THROWN], s[sup.S_Y_R] = 0.0, y
+    y = s[sup.S_Y_R] = hold + creep
+    s[sup.S_THROWN] = 0.0
     assert sup.supervise_reference(p, s, 8.0e-3, 0.0, y, 10.0, 10.0) == pytest.approx(y)
 
 
