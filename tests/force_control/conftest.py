@@ -1,4 +1,5 @@
-"""Shared set-ups of the supervisor's kernel tests: a state reset, in contact, lifted off.
+"""Shared set-ups of the supervisor's tests: a state reset, in contact, lifted off, and the
+closed loop with supervisor parameters switched.
 
 Fixtures that return factories, so a test can build several states (with other values).
 """
@@ -10,7 +11,7 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
-from force_control import ControllerConfig, ForceController
+from force_control import ControllerConfig, ForceController, simulation
 from force_control import _supervisor as sup
 
 SURFACE_M = 0.002  # where the lift-off's surface is [m]
@@ -59,3 +60,20 @@ def lift_off() -> Callable[..., float]:
         return y
 
     return make
+
+
+@pytest.fixture
+def switch_supervisor(monkeypatch: pytest.MonkeyPatch) -> Callable[[dict[int, float]], None]:
+    """(switch) -> None: every controller the simulation builds from now on (in this test) has
+    its supervisor parameters `switch` ({P_* index: value}) set, e.g. a rule turned off."""
+
+    def install(switch: dict[int, float]) -> None:
+        class Switched(ForceController):
+            def __init__(self, config: ControllerConfig) -> None:
+                super().__init__(config)
+                for index, value in switch.items():
+                    self.parameters[3][index] = value
+
+        monkeypatch.setattr(simulation, "ForceController", Switched)
+
+    return install

@@ -11,13 +11,17 @@ the rule switched off in the parameter vector; the hold situations (500-3e5 N/m,
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import pytest
 
-from force_control import ControllerConfig, ForceController, simulation
+from force_control import ControllerConfig, ForceController
 from force_control import _supervisor as sup
 from force_control.scenario import parse_scenario
 from force_control.situations import build_cases, build_scenario_table
+
+SwitchSupervisor = Callable[[dict[int, float]], None]  # the conftest's fixture
 
 Y0 = 0.002  # the surface [m]
 MASS_KG = 2.4  # Table I
@@ -127,16 +131,9 @@ def test_the_loading_ends_near_the_setpoint_or_after_a_loss() -> None:
     assert s[sup.S_LOADING] == 0.0
 
 
-def _first_contact_peak_N(monkeypatch: pytest.MonkeyPatch, plant: str, switch: bool) -> float:
+def _first_contact_peak_N(switch_supervisor: SwitchSupervisor, plant: str, switch: bool) -> float:
     """Noise-free first-contact peak of F_d = 2 N on 3e5 N/m, the rule on or off."""
-
-    class Switched(ForceController):
-        def __init__(self, config: ControllerConfig) -> None:
-            super().__init__(config)
-            if not switch:
-                self.parameters[3][sup.P_LOAD_K] = 0.0
-
-    monkeypatch.setattr(simulation, "ForceController", Switched)
+    switch_supervisor({} if switch else {sup.P_LOAD_K: 0.0})
     case = next(
         c for c in build_cases() if c.situation == "hold" and c.name == "k_e 300000, F_d 2, k0 200"
     )
@@ -147,12 +144,12 @@ def _first_contact_peak_N(monkeypatch: pytest.MonkeyPatch, plant: str, switch: b
 
 
 def test_the_rule_keeps_the_impact_on_the_stiffest_surface_under_the_setpoint(
-    monkeypatch: pytest.MonkeyPatch,
+    switch_supervisor: SwitchSupervisor,
 ) -> None:
     # The nonlinear cylinder meets the surface with the pressure force that moved the piston
     # against its Coulomb friction (0.92 N at 1.2 mm/s) and the inner loop filled against the
     # impact's deceleration: 2.57 N 21 ms after the contact (2.34 N since the friction
     # feedforward's kick at the impact, `_inner_loop.friction_feedforward`).
-    assert _first_contact_peak_N(monkeypatch, "nonlinear", True) <= 2.0 * 1.01
-    assert _first_contact_peak_N(monkeypatch, "nonlinear", False) > 2.0 * 1.15
-    assert _first_contact_peak_N(monkeypatch, "stated", True) <= 2.0 * 1.01
+    assert _first_contact_peak_N(switch_supervisor, "nonlinear", True) <= 2.0 * 1.01
+    assert _first_contact_peak_N(switch_supervisor, "nonlinear", False) > 2.0 * 1.15
+    assert _first_contact_peak_N(switch_supervisor, "stated", True) <= 2.0 * 1.01

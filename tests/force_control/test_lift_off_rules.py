@@ -17,7 +17,6 @@ from collections.abc import Callable, Iterator
 import numpy as np
 import pytest
 
-from force_control import ControllerConfig, ForceController, simulation
 from force_control import _supervisor as sup
 from force_control.scenario import parse_scenario
 from force_control.situations import build_cases, build_scenario_table
@@ -28,6 +27,7 @@ K_MAX = 3.0e5
 
 Supervisor = Callable[..., tuple[np.ndarray, np.ndarray]]  # the conftest's fixtures
 LiftOff = Callable[..., float]
+SwitchSupervisor = Callable[[dict[int, float]], None]  # the conftest's fixture
 
 
 def _observe(p: np.ndarray, s: np.ndarray, samples: Iterator[tuple[float, float]]) -> None:
@@ -167,17 +167,11 @@ def test_after_a_lift_off_the_valve_vents_within_a_sample_and_does_not_fill(
 
 
 def _re_contact_peak_N(
-    monkeypatch: pytest.MonkeyPatch, plant: str, length_s: float, switch: dict[int, float]
+    switch_supervisor: SwitchSupervisor, plant: str, length_s: float, switch: dict[int, float]
 ) -> float:
     """Noise-free re-contact peak above F_d after a lift-off at 3e5 N/m, rules switched."""
 
-    class Switched(ForceController):
-        def __init__(self, config: ControllerConfig) -> None:
-            super().__init__(config)
-            for index, value in switch.items():
-                self.parameters[3][index] = value
-
-    monkeypatch.setattr(simulation, "ForceController", Switched)
+    switch_supervisor(switch)
     name = f"{length_s:g} s at k_e 300000, back 0 mm deeper"
     case = next(c for c in build_cases() if c.situation == "lift-off" and c.name == name)
     table = build_scenario_table(case, plant, 0)
@@ -199,14 +193,14 @@ def _re_contact_peak_N(
     ],
 )
 def test_the_rules_keep_a_re_contact_on_the_stiffest_surface_within_the_margin(
-    monkeypatch: pytest.MonkeyPatch,
+    switch_supervisor: SwitchSupervisor,
     plant: str,
     length_s: float,
     switch: dict[int, float],
     rules_off_N: float,
 ) -> None:
-    assert _re_contact_peak_N(monkeypatch, plant, length_s, {}) <= MARGIN_N - 0.5
-    assert _re_contact_peak_N(monkeypatch, plant, length_s, switch) > rules_off_N
+    assert _re_contact_peak_N(switch_supervisor, plant, length_s, {}) <= MARGIN_N - 0.5
+    assert _re_contact_peak_N(switch_supervisor, plant, length_s, switch) > rules_off_N
 
 
 @pytest.mark.parametrize("sample_rate_hz", [0.0, 200.0])

@@ -16,7 +16,7 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
-from force_control import ControllerConfig, ForceController, ForceSensorParams, simulation
+from force_control import ControllerConfig, ForceSensorParams
 from force_control import _supervisor as sup
 from force_control.scenario import parse_scenario
 from force_control.situations import build_cases, build_scenario_table, evaluate
@@ -29,6 +29,7 @@ NOISY = ControllerConfig(sensor=ForceSensorParams(noise_rms_N=NOISE_N))
 
 Supervisor = Callable[..., tuple[np.ndarray, np.ndarray]]  # the conftest's fixtures
 LiftOff = Callable[..., float]
+SwitchSupervisor = Callable[[dict[int, float]], None]  # the conftest's fixture
 
 
 def _lose_contact(lift_off: LiftOff, p: np.ndarray, s: np.ndarray) -> float:
@@ -113,16 +114,12 @@ def test_the_touch_test_counts_from_each_loss(supervisor: Supervisor, lift_off: 
     assert math.isinf(found)
 
 
-def _drop_settle_s(monkeypatch: pytest.MonkeyPatch, plant: str, switch: dict[int, float]) -> float:
+def _drop_settle_s(
+    switch_supervisor: SwitchSupervisor, plant: str, switch: dict[int, float]
+) -> float:
     """Worst settle (5 seeds) after the table's 1e5 -> 1e3 N/m drop at F_d 4, rules switched."""
 
-    class Switched(ForceController):
-        def __init__(self, config: ControllerConfig) -> None:
-            super().__init__(config)
-            for index, value in switch.items():
-                self.parameters[3][index] = value
-
-    monkeypatch.setattr(simulation, "ForceController", Switched)
+    switch_supervisor(switch)
     name = "x0.01 at k_e 100000, F_d 4, over 0 ms"
     case = next(c for c in build_cases() if c.situation == "stiffness change" and c.name == name)
     targets = {t.name: t.value for t in evaluate(case, plant)}
@@ -131,11 +128,11 @@ def _drop_settle_s(monkeypatch: pytest.MonkeyPatch, plant: str, switch: dict[int
 
 @pytest.mark.parametrize("plant", ["stated", "nonlinear"])
 def test_a_hundred_times_softer_surface_is_followed_within_a_second(
-    monkeypatch: pytest.MonkeyPatch, plant: str
+    switch_supervisor: SwitchSupervisor, plant: str
 ) -> None:
-    assert _drop_settle_s(monkeypatch, plant, {}) <= 1.0
+    assert _drop_settle_s(switch_supervisor, plant, {}) <= 1.0
     # Without the touch test the 0.04 N left is taken for a lift-off: held for 10 s.
-    assert math.isinf(_drop_settle_s(monkeypatch, plant, {sup.P_TOUCH_ALARM_N: math.inf}))
+    assert math.isinf(_drop_settle_s(switch_supervisor, plant, {sup.P_TOUCH_ALARM_N: math.inf}))
 
 
 def test_a_lift_off_on_the_stiffest_surface_still_re_contacts_within_the_margin() -> None:
