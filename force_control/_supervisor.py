@@ -121,7 +121,8 @@ P_LOAD_K = 36  # a first contact met at least this stiff is loaded under the cap
 P_TOUCH_DRIFT_N = 37  # the touch test's reference: half the lightest touch it is for [N]
 P_TOUCH_ALARM_N = 38  # ... and its alarm on the cumulative sum [N per sample, summed]
 P_TOUCH_SKIP_S = 39  # ... which counts from this long after the loss [s]
-N_PARAMS = 40
+P_VENT_FULL = 40  # 1: a stiffening is vented with the full exhaust (the real cylinder's valve)
+N_PARAMS = 41
 
 TOUCH_TIME_S = 0.05
 """Time constant of the mean force out of contact; it counts from twice this after the loss."""
@@ -162,7 +163,8 @@ S_T_SOFTER = 32  # time since the secant was last lowered in this contact [s]
 S_T_WINDOW = 33  # age of the secant's present window [s]
 S_T_STIFFER = 34  # time since a jump last read the secant stiffer [s]
 S_F_D = 35  # the (shaped) setpoint of the last sample (`supervise_reference`) [N]
-N_STATE = 36
+S_T_VENT = 36  # time since the present stiffening vent began [s]
+N_STATE = 37
 
 LIFT_OFF_SHARE = 2.0
 """A contact that ends from a force of at least this times the contact threshold (to under half
@@ -289,10 +291,20 @@ force's own fall (a low-passed sensor's tail) is not a touch."""
 TOUCH_SKIP_LAGS = 7.0
 
 STIFFENING_RATE_N_PER_S = 1000.0
-"""A contact force above the cap that rose faster than this over the last sample, with the
-piston pushed up, is a surface that stiffened under the pad (x10 over 50 ms: 1800-4500 N/s at
-F_d 10-25 N; a surface approaching at 5 mm/s on 3e4 N/m: 150 N/s; 7 times the one-sample
-difference of 0.1 N of noise): the chamber is vented (supervise_valve)."""
+"""A contact force that rose faster than this over the last sample and will be above the cap
+by the next one at that rate, with the piston pushed up, is a surface that stiffened under the
+pad (x10 over 50 ms: 1800-4500 N/s at F_d 10-25 N; a surface approaching at 5 mm/s on 3e4 N/m:
+150 N/s; 7 times the one-sample difference of 0.1 N of noise): the chamber is vented
+(supervise_valve)."""
+
+
+VENT_FULL_S = 5.0e-3
+"""On the real cylinder a stiffening is vented with the full exhaust for this long while the
+force still rises (`supervise_valve`): its observer reads the chamber empty a sample after the
+vent begins, when 6 N are left (10^4 -> 10^5 N/m over 50 ms at 25 N), and the vent bound then
+asks for a trickle. All of it for 5 ms: 57.4 -> 54.2 N there. For as long as the force rises
+(20 ms on 3000 -> 3e4 N/m, a throw) it kept chamber a at the atmosphere while the surface
+threw the piston, which flew to the top stop: settled 0.42 -> 0.51 s (bound 0.5)."""
 
 
 def build_supervisor_parameters(
@@ -358,6 +370,7 @@ def build_supervisor_parameters(
         retreat = THROW_SHARE * 4.0 * sup.contact_speed_m_s
         noise = THROW_NOISE_SD * position_noise_rms_m / dt_s
         p[P_THROW_SPEED] = max(sup.throw_speed_m_s, retreat, noise)
+        p[P_VENT_FULL] = 1.0
     p[P_LOAD_K] = model.mass_kg * (IMPACT_SHAPE_RATIO * setpoint_bandwidth_rad_s) ** 2
     build_touch_test(p, dt_s, sensor_lag, force_noise_rms_N)
     return p
@@ -813,22 +826,33 @@ def supervise_valve(
     While a first contact on a stiff surface loads (S_LOADING, module docstring) and the
     measured force is above f_d, F_cap is f_d itself: the impact is not filled on.
 
-    A surface that stiffens under the pad (the measured force above F_cap, rising faster than
-    STIFFENING_RATE_N_PER_S, the piston pushed up; not a first impact that loads) is vented,
-    F_p' <= lambda_v (0 - F_p), until the force is back under F_cap: the least the cylinder
-    can press is nothing, and the sooner it presses nothing the lower the peak (x10 over 50 ms
-    at F_d 25 N from 3e4 N/m: 53.7 / 54.5 N, now 45.3 / 46.3 N; a free mass 38.2 N).
+    A surface that stiffens under the pad (the measured force rising faster than
+    STIFFENING_RATE_N_PER_S and above F_cap by the next sample at that rate, the piston pushed
+    up; not a first impact that loads) is vented, F_p' <= lambda_v (0 - F_p), until the force
+    is back under F_cap (and on the real cylinder with the full exhaust, VENT_FULL_S): the
+    least the cylinder can press is nothing, and the sooner it presses nothing the lower the
+    peak (x10 over 50 ms at F_d 25 N from 3e4 N/m: 53.7 / 54.5 N, then 45.3 / 46.3 N; a free
+    mass 38.2 N). Waiting for the force to be above F_cap cost a sample at 1 kHz: from 10^4 N/m
+    56.0 / 57.4 N, now 54.1 / 54.2 N (linear / nonlinear; a free mass vented at once 49.5 N,
+    a sample later 51.4 N: `situations.free_mass_peak_N`).
     """
     cap = min(p[P_F_CAP], f_d + p[P_MARGIN])
     if s[S_LOADING] > 0.5 and f > f_d:
         cap = min(cap, f_d)
     bound = (p[P_CHAMBER] * v_hat + p[P_LAMBDA] * (cap - f_p_hat)) / p[P_GAIN]
-    rising = s[S_F_LAST] - s[S_F_BEFORE] > STIFFENING_RATE_N_PER_S * p[P_DT]
-    if f <= cap or s[S_CONTACT] < 0.5:
+    rise = s[S_F_LAST] - s[S_F_BEFORE]  # the force's rise over the last sample [N]
+    ahead = f + max(rise, 0.0)  # where it is by the next sample at that rate [N]
+    if ahead <= cap or s[S_CONTACT] < 0.5:
         s[S_VENTING] = 0.0
-    elif v_hat < 0.0 and rising and s[S_LOADING] < 0.5:
+    elif v_hat < 0.0 and rise > STIFFENING_RATE_N_PER_S * p[P_DT] and s[S_LOADING] < 0.5:
+        if s[S_VENTING] < 0.5:
+            s[S_T_VENT] = 0.0
         s[S_VENTING] = 1.0
-    if s[S_VENTING] > 0.5:
+    venting = s[S_VENTING] > 0.5
+    early = s[S_T_VENT] + 0.5 * p[P_DT] < VENT_FULL_S  # the first VENT_FULL_S of it
+    full = venting and p[P_VENT_FULL] > 0.5 and rise > 0.0 and early
+    s[S_T_VENT] += p[P_DT]
+    if venting:
         bound = min(bound, (p[P_CHAMBER] * v_hat - p[P_VENT_RATE] * f_p_hat) / p[P_GAIN])
     s[S_CAPPED] = 1.0 if u > bound else 0.0
     if s[S_HOLDING] > 0.5:
@@ -843,4 +867,6 @@ def supervise_valve(
     near = s[S_CONTACT] > 0.5 or 0.0 <= s[S_T_LOST] < THROW_WINDOW_S
     if p[P_THROW_SPEED] > 0.0 and near and up > p[P_THROW_SPEED] * p[P_DT]:
         return -math.inf  # thrown: full exhaust (the valve's command clips it to its range)
+    if full:
+        return -math.inf  # the real cylinder's exhaust: all of it (see the docstring)
     return min(u, bound)

@@ -186,6 +186,7 @@ def free_mass_peak_N(
     ramp_s: float,
     force_N: float,
     mass_kg: float = PneumaticParams.mass_kg,
+    blind_s: float = 0.0,
 ) -> float:
     """The least peak contact force any controller of this cylinder can reach [N].
 
@@ -198,6 +199,14 @@ def free_mass_peak_N(
     peak of k(t) y(t) (and of `force_N`, the force before the change). A stiffening whose
     free-mass peak exceeds the limit cannot be held under it by any command: it is judged by
     how fast it is back under the limit instead.
+
+    `blind_s` [s]: the cylinder still presses `force_N` for this long after the change starts,
+    the time before any measurement can show it (`stiffness_change_case`: one sensor sample;
+    a reading taken as the change starts has not seen it). Venting at the instant the change
+    starts needs a controller that knows the future: 10^4 -> 10^5 N/m over 50 ms at 25 N peaks
+    at 49.5 N for a free mass vented then, 51.4 N vented one 1 kHz sample later. The bound
+    still leaves out the viscous friction and the valve's finite exhaust, which both resist
+    the retreat and can only raise the peak: it stays a bound no real command beats.
     """
     y0 = force_N / k_before
 
@@ -205,11 +214,14 @@ def free_mass_peak_N(
         return k_after if t >= ramp_s else k_before + (k_after - k_before) * t / ramp_s
 
     def rates(t: float, state: np.ndarray) -> list[float]:
-        return [state[1], -stiffness(t) * max(state[0], 0.0) / mass_kg]
+        pressed = force_N if t < blind_s else 0.0
+        return [state[1], (pressed - stiffness(t) * max(state[0], 0.0)) / mass_kg]
 
     half_period = math.pi * math.sqrt(mass_kg / min(k_before, k_after))
-    end = ramp_s + half_period
+    end = blind_s + ramp_s + half_period
     step = min(half_period, max(ramp_s, half_period)) / 2000.0
+    if blind_s > 0.0:
+        step = min(step, blind_s / 20.0)
     solution = solve_ivp(rates, (0.0, end), [y0, 0.0], max_step=step, rtol=1e-9, atol=1e-12)
     forces = [stiffness(t) * max(y, 0.0) for t, y in zip(solution.t, solution.y[0], strict=True)]
     return float(max(force_N, *forces))
@@ -235,9 +247,13 @@ def stiffness_change_case(
         stiffness_interpolation="linear" if ramp_s else "previous",
     )
     big = not 0.02 <= k_after / k_e <= 50.0
-    # Avoidable when a free mass (the least any command can press) stays under the limit: the
-    # limit must hold. Else: back under it within 50 ms.
-    avoidable = free_mass_peak_N(k_e, k_after, ramp_s, f_d) <= LIMIT_N
+    # Avoidable when a free mass (the least any command can press), vented from the first
+    # sensor sample that can show the change, stays under the limit: the limit must hold.
+    # Else: back under it within 50 ms.
+    scenario = parse_scenario(table, "stiffness change")
+    controller = scenario.controller
+    blind = controller.dt_s * controller.sensor.compute_hold(controller.rate_hz)
+    avoidable = free_mass_peak_N(k_e, k_after, ramp_s, f_d, blind_s=blind) <= LIMIT_N
 
     def judge(tr: ForceTrace) -> list[Target]:
         t = tr.t_s

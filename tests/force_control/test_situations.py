@@ -34,7 +34,6 @@ KNOWN_FAILURES: dict[str, dict[tuple[str, str, str], float]] = {
         ("hold", "k_e 300000, F_d 2, k0 200", "overshoot [%]"): 6.57,
         ("hold", "k_e 300000, F_d 2, k0 300000", "overshoot [%]"): 6.07,
         ("hold", "k_e 300000, F_d 2, k0 1e+06", "overshoot [%]"): 6.17,
-        ("stiffness change", "x10 at k_e 3000, F_d 10, over 50 ms", "settle ±0.5 N [s]"): 0.519,
         ("stiffness ramp", "20000 -> 3000 N/m over 2 s, F_d 10", "max abs error after [N]"): 1.55,
         ("stiffness ramp", "30000 -> 3000 N/m over 2 s, F_d 10", "max abs error after [N]"): 2.6,
         ("stiffness ramp", "10000 -> 100000 N/m over 2 s, F_d 10", "max abs error after [N]"): 1.21,
@@ -54,9 +53,7 @@ KNOWN_FAILURES: dict[str, dict[tuple[str, str, str], float]] = {
     },
     "nonlinear": {
         ("stiffness change", "x10 at k_e 1000, F_d 4, over 50 ms", "settle ±0.5 N [s]"): 0.541,
-        ("stiffness change", "x10 at k_e 1000, F_d 25, over 50 ms", "settle ±0.5 N [s]"): 0.54,
-        ("stiffness change", "x10 at k_e 30000, F_d 10, over 0 ms", "settle ±0.5 N [s]"): 0.519,
-        ("stiffness change", "x10 at k_e 30000, F_d 25, over 0 ms", "settle ±0.5 N [s]"): 0.636,
+        ("stiffness change", "x10 at k_e 30000, F_d 10, over 0 ms", "settle ±0.5 N [s]"): 0.533,
         ("stiffness ramp", "20000 -> 3000 N/m over 2 s, F_d 10", "max abs error after [N]"): 1.83,
         (
             "stiffness ramp",
@@ -135,13 +132,29 @@ def test_free_mass_bound_agrees_with_an_independent_integration() -> None:
     assert peak > 50.0  # so no command keeps this stiffening under a 50 N limit
 
 
+def test_a_free_mass_vented_a_sample_late_agrees_with_an_independent_integration() -> None:
+    # The same, pressed with 25 N for the first 1 ms: 10^4 -> 10^5 N/m over 50 ms.
+    mass, y, v, peak, dt = 2.4, 25.0 / 1.0e4, 0.0, 0.0, 1.0e-7
+    for i in range(int(0.08 / dt)):
+        k = 1.0e4 + (1.0e5 - 1.0e4) * min(i * dt / 0.05, 1.0)
+        v += ((25.0 if i * dt < 1.0e-3 else 0.0) - k * max(y, 0.0)) / mass * dt
+        y += v * dt
+        peak = max(peak, k * max(y, 0.0))
+    assert free_mass_peak_N(1.0e4, 1.0e5, 0.05, 25.0, blind_s=1.0e-3) == pytest.approx(
+        peak, rel=2e-3
+    )
+    # Vented at the ramp's start it would stay under a 50 N limit; a sample late it cannot.
+    assert free_mass_peak_N(1.0e4, 1.0e5, 0.05, 25.0) < 50.0 < peak
+
+
 def test_a_stiffening_is_judged_by_the_limit_exactly_when_a_free_mass_stays_under_it() -> None:
     judged = {}
     for case in (c for c in build_cases() if c.situation == "stiffness change"):
         environment = case.table["environment"]
         k, times = environment["stiffness_N_per_m"], environment["stiffness_times_s"]
         ramp = times[2] - times[1] if len(times) == 3 else 0.0
-        bound = free_mass_peak_N(k[0], k[-1], ramp, case.table["setpoint"]["force_N"])
+        f_d = case.table["setpoint"]["force_N"]
+        bound = free_mass_peak_N(k[0], k[-1], ramp, f_d, blind_s=1.0e-3)  # a 1 kHz sensor
         names = {t.name for t in case.judge(build_scenario(case, "stated", 0).simulate())}
         assert ("peak [N]" in names) == (bound <= 50.0), case.name
         assert ("back under the limit [s]" in names) == (bound > 50.0), case.name
