@@ -70,6 +70,25 @@ def test_out_of_contact_nothing_is_fed_forward_and_a_contact_starts_at_rest() ->
     assert s[inner.S_F_FRICTION] == 0.0
 
 
+def test_at_the_contacts_end_the_observer_holds_what_the_chamber_holds() -> None:
+    """The observer is predicted without the feedforward's volts, so its pressure force is
+    net of the friction fed forward. At the contact's end all of it is taken back in that
+    sample: the volts sent over the contact sum to 0, so the chamber holds what the observer
+    (and the lift-off vent it sets) believes, whichever way the reference moved. What is
+    left is the friction the observer never models while the piston still moves, as in any
+    free motion without the feedforward."""
+    pl, g, dt = _friction_loop()
+    for speed in (2.0e-3, -2.0e-3):  # [m/s]: the reference pressing, retreating
+        s = np.zeros(inner.N_STATE)
+        inner.reset_inner_loop(s, 0.002)
+        y_r = 0.002 + speed * np.arange(1, 101) * dt
+        volts = [inner.friction_feedforward(pl, s, y, True) for y in y_r]
+        assert sum(volts) * g * dt == pytest.approx(np.sign(speed))  # in contact: all of F_c
+        end = inner.friction_feedforward(pl, s, y_r[-1] + speed * dt, False)
+        assert (sum(volts) + end) * g * dt == pytest.approx(0.0, abs=1e-12)
+        assert s[inner.S_F_FRICTION] == 0.0
+
+
 def test_without_friction_in_the_model_nothing_is_fed_forward() -> None:
     pl = ForceController(ControllerConfig()).parameters[4]
     s = np.zeros(inner.N_STATE)
