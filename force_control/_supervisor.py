@@ -291,20 +291,26 @@ force's own fall (a low-passed sensor's tail) is not a touch."""
 TOUCH_SKIP_LAGS = 7.0
 
 STIFFENING_RATE_N_PER_S = 1000.0
-"""A contact force that rose faster than this over the last sample and will be above the cap
-by the next one at that rate, with the piston pushed up, is a surface that stiffened under the
-pad (x10 over 50 ms: 1800-4500 N/s at F_d 10-25 N; a surface approaching at 5 mm/s on 3e4 N/m:
-150 N/s; 7 times the one-sample difference of 0.1 N of noise): the chamber is vented
-(supervise_valve)."""
+"""A contact force above the cap that rose faster than this over the last sample, with the
+piston pushed up, is a surface that stiffened under the pad (x10 over 50 ms: 1800-4500 N/s at
+F_d 10-25 N; a surface approaching at 5 mm/s on 3e4 N/m: 150 N/s; 7 times the one-sample
+difference of 0.1 N of noise): the chamber is vented (supervise_valve)."""
 
+FAST_STIFFENING_RATE_N_PER_S = 2000.0
+"""... and one rising faster than this is vented a sample early, once it will be above the cap
+by the next sample (x10 over 50 ms at F_d 25 N: 4500 N/s; a surface approaching at 5 mm/s on
+3e5 N/m: 1500 N/s, which a vent throws off)."""
 
 VENT_FULL_S = 5.0e-3
-"""On the real cylinder a stiffening is vented with the full exhaust for this long while the
-force still rises (`supervise_valve`): its observer reads the chamber empty a sample after the
-vent begins, when 6 N are left (10^4 -> 10^5 N/m over 50 ms at 25 N), and the vent bound then
-asks for a trickle. All of it for 5 ms: 57.4 -> 54.2 N there. For as long as the force rises
-(20 ms on 3000 -> 3e4 N/m, a throw) it kept chamber a at the atmosphere while the surface
-threw the piston, which flew to the top stop: settled 0.42 -> 0.51 s (bound 0.5)."""
+"""On the real cylinder a stiffening vented from under the cap (a sample early) gets the full
+exhaust for this long while the force still rises (`supervise_valve`): its observer reads the
+chamber empty a sample after the vent begins, when 6 N are left (10^4 -> 10^5 N/m over 50 ms at
+25 N), and the vent bound then asks for a trickle. There the early start took the peak from
+57.4 to 55.4 N, the full exhaust to 54.1 N. For as long as the force rises (20 ms on 3000 ->
+3e4 N/m, a throw) it kept chamber a at the atmosphere while the surface threw the piston,
+which flew to the top stop: settled 0.42 -> 0.51 s (bound 0.5). A vent that begins above the
+cap (an instant jump: its peak is over) does not get it: x10 at once at 3e4 N/m, F_d 4 N,
+settled 0.14 -> 0.37 s with it (the review of session 13)."""
 
 
 def build_supervisor_parameters(
@@ -827,14 +833,16 @@ def supervise_valve(
     measured force is above f_d, F_cap is f_d itself: the impact is not filled on.
 
     A surface that stiffens under the pad (the measured force rising faster than
-    STIFFENING_RATE_N_PER_S and above F_cap by the next sample at that rate, the piston pushed
-    up; not a first impact that loads) is vented, F_p' <= lambda_v (0 - F_p), until the force
+    STIFFENING_RATE_N_PER_S and above F_cap, or faster than FAST_STIFFENING_RATE_N_PER_S and
+    above F_cap by the next sample at that rate; the piston pushed up; not a first impact that
+    loads) is vented, F_p' <= lambda_v (0 - F_p), until the force
     is back under F_cap (and on the real cylinder with the full exhaust, VENT_FULL_S): the
     least the cylinder can press is nothing, and the sooner it presses nothing the lower the
     peak (x10 over 50 ms at F_d 25 N from 3e4 N/m: 53.7 / 54.5 N, then 45.3 / 46.3 N; a free
     mass 38.2 N). Waiting for the force to be above F_cap cost a sample at 1 kHz: from 10^4 N/m
-    56.0 / 57.4 N, now 54.1 / 54.2 N (linear / nonlinear; a free mass vented at once 49.5 N,
-    a sample later 51.4 N: `situations.free_mass_peak_N`).
+    56.0 / 57.4 N, now 54.1 / 54.1 N (linear / nonlinear; a free mass vented at once 49.5 N,
+    a sample later 51.4 N: `situations.free_mass_peak_N`). The vent ends once the force, at its
+    last rise, will be under F_cap by the next sample.
     """
     cap = min(p[P_F_CAP], f_d + p[P_MARGIN])
     if s[S_LOADING] > 0.5 and f > f_d:
@@ -842,12 +850,18 @@ def supervise_valve(
     bound = (p[P_CHAMBER] * v_hat + p[P_LAMBDA] * (cap - f_p_hat)) / p[P_GAIN]
     rise = s[S_F_LAST] - s[S_F_BEFORE]  # the force's rise over the last sample [N]
     ahead = f + max(rise, 0.0)  # where it is by the next sample at that rate [N]
-    if ahead <= cap or s[S_CONTACT] < 0.5:
+    fast = rise > FAST_STIFFENING_RATE_N_PER_S * p[P_DT]
+    stiffening = v_hat < 0.0 and rise > STIFFENING_RATE_N_PER_S * p[P_DT] and s[S_LOADING] < 0.5
+    if s[S_CONTACT] < 0.5:
         s[S_VENTING] = 0.0
-    elif v_hat < 0.0 and rise > STIFFENING_RATE_N_PER_S * p[P_DT] and s[S_LOADING] < 0.5:
-        if s[S_VENTING] < 0.5:
-            s[S_T_VENT] = 0.0
-        s[S_VENTING] = 1.0
+    elif s[S_VENTING] < 0.5:
+        if stiffening and (f > cap or (fast and ahead > cap)):
+            s[S_VENTING] = 1.0
+            # The full exhaust only for a vent that begins under the cap: a jump already
+            # above it has had its peak, and emptying the chamber only slows the recovery.
+            s[S_T_VENT] = 0.0 if f <= cap else VENT_FULL_S
+    elif ahead <= cap:
+        s[S_VENTING] = 0.0
     venting = s[S_VENTING] > 0.5
     early = s[S_T_VENT] + 0.5 * p[P_DT] < VENT_FULL_S  # the first VENT_FULL_S of it
     full = venting and p[P_VENT_FULL] > 0.5 and rise > 0.0 and early

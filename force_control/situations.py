@@ -201,9 +201,10 @@ def free_mass_peak_N(
     how fast it is back under the limit instead.
 
     `blind_s` [s]: the cylinder still presses `force_N` for this long after the change starts,
-    the time before any measurement can show it (`stiffness_change_case`: one sensor sample;
-    a reading taken as the change starts has not seen it). Venting at the instant the change
-    starts needs a controller that knows the future: 10^4 -> 10^5 N/m over 50 ms at 25 N peaks
+    the time before any measurement can show it (`stiffness_change_case`: until the first
+    sensor reading after the change starts; a reading taken as it starts has not seen it).
+    Venting at the instant the change starts needs a controller that knows the future: 10^4 ->
+    10^5 N/m over 50 ms at 25 N peaks
     at 49.5 N for a free mass vented then, 51.4 N vented one 1 kHz sample later. The bound
     still leaves out the viscous friction and the valve's finite exhaust, which both resist
     the retreat and can only raise the peak: it stays a bound no real command beats.
@@ -250,9 +251,10 @@ def stiffness_change_case(
     # Avoidable when a free mass (the least any command can press), vented from the first
     # sensor sample that can show the change, stays under the limit: the limit must hold.
     # Else: back under it within 50 ms.
-    scenario = parse_scenario(table, "stiffness change")
-    controller = scenario.controller
-    blind = controller.dt_s * controller.sensor.compute_hold(controller.rate_hz)
+    # The first reading after the change starts (at 2 s, a controller sample) sees it.
+    controller = parse_scenario(table, "stiffness change").controller
+    hold = controller.sensor.compute_hold(controller.rate_hz)
+    blind = controller.dt_s * (hold - round(2.0 / controller.dt_s) % hold)
     avoidable = free_mass_peak_N(k_e, k_after, ramp_s, f_d, blind_s=blind) <= LIMIT_N
 
     def judge(tr: ForceTrace) -> list[Target]:

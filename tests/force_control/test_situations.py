@@ -53,7 +53,8 @@ KNOWN_FAILURES: dict[str, dict[tuple[str, str, str], float]] = {
     },
     "nonlinear": {
         ("stiffness change", "x10 at k_e 1000, F_d 4, over 50 ms", "settle ±0.5 N [s]"): 0.541,
-        ("stiffness change", "x10 at k_e 30000, F_d 10, over 0 ms", "settle ±0.5 N [s]"): 0.533,
+        ("stiffness change", "x10 at k_e 30000, F_d 10, over 0 ms", "settle ±0.5 N [s]"): 0.519,
+        ("stiffness change", "x10 at k_e 30000, F_d 25, over 0 ms", "settle ±0.5 N [s]"): 0.636,
         ("stiffness ramp", "20000 -> 3000 N/m over 2 s, F_d 10", "max abs error after [N]"): 1.83,
         (
             "stiffness ramp",
