@@ -835,14 +835,13 @@ def supervise_valve(
     A surface that stiffens under the pad (the measured force rising faster than
     STIFFENING_RATE_N_PER_S and above F_cap, or faster than FAST_STIFFENING_RATE_N_PER_S and
     above F_cap by the next sample at that rate; the piston pushed up; not a first impact that
-    loads) is vented, F_p' <= lambda_v (0 - F_p), until the force
-    is back under F_cap (and on the real cylinder with the full exhaust, VENT_FULL_S): the
-    least the cylinder can press is nothing, and the sooner it presses nothing the lower the
-    peak (x10 over 50 ms at F_d 25 N from 3e4 N/m: 53.7 / 54.5 N, then 45.3 / 46.3 N; a free
-    mass 38.2 N). Waiting for the force to be above F_cap cost a sample at 1 kHz: from 10^4 N/m
-    56.0 / 57.4 N, now 54.1 / 54.1 N (linear / nonlinear; a free mass vented at once 49.5 N,
-    a sample later 51.4 N: `situations.free_mass_peak_N`). The vent ends once the force, at its
-    last rise, will be under F_cap by the next sample.
+    loads) is vented, F_p' <= lambda_v (0 - F_p), until the force, at its last rise, will be
+    under F_cap by the next sample (on the real cylinder with the full exhaust, VENT_FULL_S):
+    the least the cylinder can press is nothing, and the sooner it presses nothing the lower
+    the peak (x10 over 50 ms at F_d 25 N from 3e4 N/m: 53.7 / 54.5 N, then 45.3 / 46.3 N; a
+    free mass 38.2 N). Waiting for the force to be above F_cap cost a sample at 1 kHz: from
+    10^4 N/m 56.0 / 57.4 N, now 54.1 / 54.2 N (linear / nonlinear, worst of 5 seeds; a free
+    mass vented at once 49.5 N, a sample later 51.4 N: `situations.free_mass_peak_N`).
     """
     cap = min(p[P_F_CAP], f_d + p[P_MARGIN])
     if s[S_LOADING] > 0.5 and f > f_d:

@@ -204,10 +204,10 @@ def free_mass_peak_N(
     the time before any measurement can show it (`stiffness_change_case`: until the first
     sensor reading after the change starts; a reading taken as it starts has not seen it).
     Venting at the instant the change starts needs a controller that knows the future: 10^4 ->
-    10^5 N/m over 50 ms at 25 N peaks
-    at 49.5 N for a free mass vented then, 51.4 N vented one 1 kHz sample later. The bound
-    still leaves out the viscous friction and the valve's finite exhaust, which both resist
-    the retreat and can only raise the peak: it stays a bound no real command beats.
+    10^5 N/m over 50 ms at 25 N peaks at 49.5 N for a free mass vented then, 51.4 N vented one
+    1 kHz sample later. The bound still leaves out the viscous friction and the valve's finite
+    exhaust, which both resist the retreat and can only raise the peak: it stays a bound no
+    real command beats.
     """
     y0 = force_N / k_before
 
@@ -240,7 +240,8 @@ def stiffness_change_case(
     it within 50 ms and staying there.
     """
     table = _base(5.0, k_e, f_d)
-    times = [0.0, 2.0, 2.0 + ramp_s] if ramp_s else [0.0, 2.0]
+    start = 2.0  # the change starts here [s]
+    times = [0.0, start, start + ramp_s] if ramp_s else [0.0, start]
     values = [k_e, k_e, k_after] if ramp_s else [k_e, k_after]
     table["environment"].update(
         stiffness_times_s=times,
@@ -249,12 +250,11 @@ def stiffness_change_case(
     )
     big = not 0.02 <= k_after / k_e <= 50.0
     # Avoidable when a free mass (the least any command can press), vented from the first
-    # sensor sample that can show the change, stays under the limit: the limit must hold.
-    # Else: back under it within 50 ms.
-    # The first reading after the change starts (at 2 s, a controller sample) sees it.
+    # sensor reading after the change starts (the one taken as it starts has not seen it),
+    # stays under the limit: the limit must hold. Else: back under it within 50 ms.
     controller = parse_scenario(table, "stiffness change").controller
     hold = controller.sensor.compute_hold(controller.rate_hz)
-    blind = controller.dt_s * (hold - round(2.0 / controller.dt_s) % hold)
+    blind = controller.dt_s * (hold - round(start / controller.dt_s) % hold)
     avoidable = free_mass_peak_N(k_e, k_after, ramp_s, f_d, blind_s=blind) <= LIMIT_N
 
     def judge(tr: ForceTrace) -> list[Target]:
