@@ -19,7 +19,9 @@ filter's own layout is `_impedance_law`'s. One step:
    than SETPOINT_STILL_N_PER_S, only errors against its motion (its change is fed forward; an
    error behind a moving setpoint is the loop's lag, not a moving surface), that brake at most
    BRAKE_N_PER_S / k_s; an error's part beyond VELOCITY_QUIET_N (the noise) counts
-   1 + VELOCITY_EXCESS_GAIN times. Out of contact the law asks to go
+   1 + VELOCITY_EXCESS_GAIN times; and, while the setpoint stands and the error is within
+   PULL_BAND_N, v_s is pulled at SURFACE_PULL_RAD_S towards the surface's measured velocity
+   y' - F' / k_s (filtered at MEASURED_VELOCITY_RAD_S). Out of contact the law asks to go
    on (the supervisor sets how fast and how far).
 Nothing downstream (inner loop, supervisor) reads k_e_hat: a wrong estimate moves the
 reference by at most trust / k_s; it cannot change a gain or a safety bound.
@@ -63,7 +65,9 @@ S_Y_I = 5  # the reference's base: the integral of the force error [m]
 S_F_PREVIOUS = 6  # setpoint of the last sample [N]
 S_V_S = 7  # the surface's velocity along the axis, as the loop sees it [m/s]
 S_Y_PREVIOUS = 8  # the piston's position at the last sample [m]
-N_STATE = 9
+S_F_MEASURED_PREVIOUS = 9  # the (filtered) force of the last sample [N]
+S_V_MEASURED = 10  # the surface's velocity measured from y and F, filtered [m/s]
+N_STATE = 11
 
 WINDUP_N = 3.0
 """Above the setpoint by more than this [N] (30 times the noise's rms), a base deeper than the
@@ -93,6 +97,47 @@ def velocity_error(e: float) -> float:
     """The force error [N] v_s integrates: e, and its part beyond the noise again, amplified."""
     quiet = min(max(e, -VELOCITY_QUIET_N), VELOCITY_QUIET_N)
     return e + VELOCITY_EXCESS_GAIN * (e - quiet)
+
+
+MEASURED_VELOCITY_RAD_S = 40.0
+"""Bandwidth of the surface's measured velocity y' - F' / k_s [rad/s] (the piston's speed less
+the force's rate over the secant: what the surface under the pad does). A first-order filter
+on a difference; pulled towards unfiltered differences, v_s took the force noise in as a
+velocity (sigma_F / k_s per sample, 40 times: 2 N holds at 3e4 N/m overshot 5.2-5.4 %, 2.9-3.5 %
+before; a hold on 500 N/m had 0.048 N of steady-state error, 0.006 N before)."""
+SURFACE_PULL_RAD_S = 40.0
+"""v_s is pulled at this rate [rad/s] towards that measured velocity. With the force error
+alone, v_s integrates its way through each change of the surface's speed: on a 0.3 mm, 1 Hz
+wave at 3e4 N/m the reference ran 35-50 um too deep as the surface slowed to its reversals
+(the loop's lag y_e'' / (w_v w_i), w_v 10 and w_i ~30 rad/s): 1.1-1.3 N over F_d, nonlinear
+(0.73 N with the pull). A pull at 15 rad/s met neither that wave at F_d 3 N (1.11 N) nor the
+holds below."""
+PULL_BAND_N = 1.0
+"""The pull works only while the setpoint stands and the force error is within this [N]: in a
+loading (the setpoint shaped up from the force met) or a stiffness change F' / k_s is not the
+surface's motion, k_s is off. Pulled there too, a 3e5 N/m hold (nonlinear, F_d 10) settled in
+1.1-1.8 s (0.5-0.6 s without), x10 at 1000 N/m F_d 10 over 50 ms in 0.54 s (0.45 s), a 3000 ->
+3e4 N/m ramp was 2.8 N off F_d (1.25 N) and a 250 Hz sensor on 3e5 N/m overshot 5.0 %
+(3.5 %)."""
+
+
+@njit(inline=True)
+def measure_surface_velocity(
+    s: np.ndarray, f: float, y: float, k_measured: float, dt: float
+) -> None:
+    """Filter the surface's velocity over the last sample into S_V_MEASURED [m/s].
+
+    y - F / k_s is the surface's height when the secant is right: its change over the sample is
+    the piston's less the force's over k_s (the secant's own changes do not enter).
+    """
+    dy_e = (y - s[S_Y_PREVIOUS]) - (f - s[S_F_MEASURED_PREVIOUS]) / k_measured
+    s[S_V_MEASURED] += MEASURED_VELOCITY_RAD_S * (dy_e - dt * s[S_V_MEASURED])
+
+
+@njit(inline=True)
+def surface_velocity_pull(s: np.ndarray, dt: float) -> float:
+    """The change of v_s [m/s] over one sample towards the measured surface velocity."""
+    return dt * SURFACE_PULL_RAD_S * (s[S_V_MEASURED] - s[S_V_S])
 
 
 CARRIED_MAX_M_S = 0.01
@@ -215,12 +260,15 @@ def adaptive_step(
         si[imp.S_V_F] = 0.0
         s[S_F_PREVIOUS] = f_d
         s[S_Y_PREVIOUS] = y
+        s[S_F_MEASURED_PREVIOUS] = f
+        s[S_V_MEASURED] = 0.0
     e = f_lagged - f
     if contact:
         # Type-2 loop: the base moves at the surface's velocity v_s (integrated from the force
         # error) plus w_i times the normalised error, plus the setpoint's own change.
         w, dt = p[P_INTEGRAL_W], p[P_DT]
         df_d = f_d - s[S_F_PREVIOUS]  # the setpoint's change over the sample
+        measure_surface_velocity(s, f, y, k_measured, dt)
         if p[P_LOOP_SHARE] > 0.0:
             w = min(w, p[P_LOOP_SHARE] * p[P_LOOP_NUM] / (p[P_LOOP_DEN] + k_measured))
         if e < -WINDUP_N and s[S_Y_I] > y:
@@ -263,6 +311,9 @@ def adaptive_step(
             # under F_d for 0.25 s; nonlinear x10 at 3e4 N/m, F_d 10: settled in 0.532 s,
             # 0.374 s with the rule).
             v_s = s[S_V_S] + dt * p[P_VELOCITY_W] * w * velocity_error(e) / k_measured
+            if abs(df_d) <= SETPOINT_STILL_N_PER_S * dt and abs(e) <= PULL_BAND_N:
+                # The surface's own velocity, measured: v_s need not integrate its way there.
+                v_s += surface_velocity_pull(s, dt)
             if abs(df_d) > SETPOINT_STILL_N_PER_S * dt:
                 # A brake (an error ahead of the moving setpoint) winds v_s, against the
                 # setpoint's motion, to at most BRAKE_N_PER_S / k_s.
@@ -279,11 +330,13 @@ def adaptive_step(
         s[S_Y_I] = base
     s[S_F_PREVIOUS] = f_d
     s[S_Y_PREVIOUS] = y
+    s[S_F_MEASURED_PREVIOUS] = f
     if not contact:
         # Out of contact the force says nothing: go on towards the surface; the supervisor
         # sets the speed and how far.
         s[S_Y_I] = y_r_previous
         s[S_V_S] = 0.0
+        s[S_V_MEASURED] = 0.0
         si[imp.S_Y_F] = 0.0
         si[imp.S_V_F] = 0.0
         return y_r_previous + 1.0

@@ -21,18 +21,23 @@ def _adaptive_step(
     *,
     capped: bool = False,
     y_previous: float | None = None,
+    f_previous: float | None = None,
     f_d_before: float = 10.0,
     measured: bool = True,
 ) -> np.ndarray:
     """One contact sample at F_d = 10 N (f_d_before the sample before), k_s = 3e4 N/m
     (`measured`: in this contact, else the supervisor's default); the piston was at y_previous
-    [m]."""
+    [m] and the force f_previous [N]. By default the surface measured over the sample moves at
+    v_s (the piston v_s dt back, the force as now), so that the pull towards it adds nothing."""
     controller = ForceController(ControllerConfig())
     pa, pi = controller.parameters[2], controller.parameters[1]
     sa, si = np.zeros(ada.N_STATE), np.zeros(controller.state[1].size)
     ada.reset_adaptive(sa, 3.0e4, 0.002)
     sa[ada.S_Y_I], sa[ada.S_V_S], sa[ada.S_F_PREVIOUS] = base, v_s, f_d_before
-    sa[ada.S_Y_PREVIOUS] = y if y_previous is None else y_previous
+    dt = controller.parameters[2][ada.P_DT]
+    sa[ada.S_Y_PREVIOUS] = y - v_s * dt if y_previous is None else y_previous
+    sa[ada.S_F_MEASURED_PREVIOUS] = f if f_previous is None else f_previous
+    sa[ada.S_V_MEASURED] = v_s
     ada.adaptive_step(pa, sa, pi, si, 10.0, 10.0, f, y, True, False, base, 3.0e4, capped, measured)
     return sa
 
@@ -124,3 +129,63 @@ def test_the_surface_velocity_integrates_an_error_beyond_the_noise_more() -> Non
     large = _adaptive_step(10.0 - 2.0 * quiet, y, y, 0.0)[ada.S_V_S]
     assert small > 0.0
     np.testing.assert_allclose(large, (2.0 + ada.VELOCITY_EXCESS_GAIN) * small)
+
+
+def test_the_surface_velocity_is_pulled_towards_the_measured_one() -> None:
+    # y' - F' / k_s, filtered, is the surface's velocity: v_s moves towards it at
+    # SURFACE_PULL_RAD_S, so the force error does not have to integrate its way through each
+    # change of the surface's speed (a 0.3 mm, 1 Hz wave at 3e4 N/m, nonlinear, F_d 10: 1.27 N
+    # off F_d without the pull).
+    y, dt, k_s = 0.00205, 1.0e-3, 3.0e4
+    step = 2.0e-6  # the piston went 2 um deeper over the sample
+    # At F_d, the force as before: the surface receded with the piston at 2 mm/s.
+    receding = _adaptive_step(10.0, y, y, 0.0, y_previous=y - step, f_previous=10.0)
+    measured = ada.MEASURED_VELOCITY_RAD_S * step
+    np.testing.assert_allclose(receding[ada.S_V_MEASURED], measured, rtol=1e-9)
+    np.testing.assert_allclose(
+        receding[ada.S_V_S], dt * ada.SURFACE_PULL_RAD_S * measured, rtol=1e-9
+    )
+    # The piston went as deep, the force rose by k_s times that: the surface stood still.
+    loaded = _adaptive_step(10.0, y, y, 0.0, y_previous=y - step, f_previous=10.0 - k_s * step)
+    assert abs(loaded[ada.S_V_MEASURED]) < 1e-12
+    assert abs(loaded[ada.S_V_S]) < 1e-12
+    # Before the secant is measured in this contact, nothing is pulled (k_s may be 100x soft).
+    early = _adaptive_step(10.0, y, y, 0.0, y_previous=y - step, f_previous=10.0, measured=False)
+    assert early[ada.S_V_S] == 0.0
+
+
+def test_the_measured_surface_velocity_decays_without_motion() -> None:
+    # A still piston under a steady force: the measured velocity decays at its bandwidth, and
+    # v_s, above it, is pulled down towards it.
+    y, dt = 0.00205, 1.0e-3
+    controller = ForceController(ControllerConfig())
+    pa, pi = controller.parameters[2], controller.parameters[1]
+    sa, si = np.zeros(ada.N_STATE), np.zeros(controller.state[1].size)
+    ada.reset_adaptive(sa, 3.0e4, 0.002)
+    sa[ada.S_Y_I], sa[ada.S_F_PREVIOUS], sa[ada.S_Y_PREVIOUS] = y, 10.0, y
+    sa[ada.S_F_MEASURED_PREVIOUS], sa[ada.S_V_MEASURED] = 10.0, 1.0e-3
+    ada.adaptive_step(pa, sa, pi, si, 10.0, 10.0, 10.0, y, True, False, y, 3.0e4, False, True)
+    v_measured = 1.0e-3 * (1.0 - ada.MEASURED_VELOCITY_RAD_S * dt)
+    np.testing.assert_allclose(sa[ada.S_V_MEASURED], v_measured, rtol=1e-12)
+    np.testing.assert_allclose(sa[ada.S_V_S], dt * ada.SURFACE_PULL_RAD_S * v_measured, rtol=1e-9)
+
+
+def test_the_pull_waits_for_a_standing_setpoint_and_a_small_error() -> None:
+    # In a loading (the setpoint shaped up) or a stiffness change (an error beyond PULL_BAND_N)
+    # F' / k_s is not the surface's motion: v_s is not pulled; the force error integrates alone.
+    y, step = 0.00205, 2.0e-6
+
+    def v_s(f: float, moved: bool, f_d_before: float = 10.0) -> float:
+        """v_s after one sample, the piston 2 um deeper than before (moved) or still."""
+        before = y - step if moved else y
+        state = _adaptive_step(f, y, y, 0.0, y_previous=before, f_d_before=f_d_before)
+        return float(state[ada.S_V_S])
+
+    far = 10.0 - 1.5 * ada.PULL_BAND_N
+    assert v_s(far, moved=True) > 0.0  # the error integrates
+    assert v_s(far, moved=True) == v_s(far, moved=False)  # and nothing more
+    rising = 10.0 - 0.01  # 10 N/s at 1 kHz
+    assert v_s(10.5, True, rising) == v_s(10.5, False, rising)  # a brake, not pulled
+    # The same error within the band, the setpoint standing: the pull adds to it.
+    near = 10.0 - 0.5 * ada.PULL_BAND_N
+    assert v_s(near, moved=True) > v_s(near, moved=False)
