@@ -21,8 +21,9 @@ filter's own layout is `_impedance_law`'s. One step:
    BRAKE_N_PER_S / k_s; an error's part beyond VELOCITY_QUIET_N (the noise) counts
    1 + VELOCITY_EXCESS_GAIN times; and, while the setpoint stands and the error is within
    PULL_BAND_N, v_s is pulled at SURFACE_PULL_RAD_S towards the surface's measured velocity
-   y' - F' / k_s (filtered at MEASURED_VELOCITY_RAD_S). Out of contact the law asks to go
-   on (the supervisor sets how fast and how far).
+   y' - F' / k (filtered at MEASURED_VELOCITY_RAD_S; k the stiffer of k_s and the
+   supervisor's tracked stiffness). Out of contact the law asks to go on (the supervisor
+   sets how fast and how far).
 Nothing downstream (inner loop, supervisor) reads k_e_hat: a wrong estimate moves the
 reference by at most trust / k_s; it cannot change a gain or a safety bound.
 """
@@ -100,11 +101,12 @@ def velocity_error(e: float) -> float:
 
 
 MEASURED_VELOCITY_RAD_S = 40.0
-"""Bandwidth of the surface's measured velocity y' - F' / k_s [rad/s] (the piston's speed less
-the force's rate over the secant: what the surface under the pad does). A first-order filter
-on a difference; pulled towards unfiltered differences, v_s took the force noise in as a
-velocity (sigma_F / k_s per sample, 40 times: 2 N holds at 3e4 N/m overshot 5.2-5.4 %, 2.9-3.5 %
-before; a hold on 500 N/m had 0.048 N of steady-state error, 0.006 N before)."""
+"""Bandwidth of the surface's measured velocity y' - F' / k [rad/s] (the piston's speed less
+the force's rate over the stiffness, `velocity_stiffness`: what the surface under the pad
+does). A first-order filter on a difference; pulled towards unfiltered differences, v_s took
+the force noise in as a velocity (sigma_F / k per sample, 40 times: 2 N holds at 3e4 N/m
+overshot 5.2-5.4 %, 2.9-3.5 % before; a hold on 500 N/m had 0.048 N of steady-state error,
+0.006 N before)."""
 SURFACE_PULL_RAD_S = 40.0
 """v_s is pulled at this rate [rad/s] towards that measured velocity. With the force error
 alone, v_s integrates its way through each change of the surface's speed: on a 0.3 mm, 1 Hz
@@ -122,15 +124,35 @@ surface's motion, k_s is off. Pulled there too, a 3e5 N/m hold (nonlinear, F_d 1
 
 
 @njit(inline=True)
-def measure_surface_velocity(
-    s: np.ndarray, f: float, y: float, k_measured: float, dt: float
-) -> None:
+def velocity_stiffness(k_tracked: float, k_measured: float) -> float:
+    """The stiffness [N/m] the measured velocity takes the force's change over.
+
+    The stiffer of the secant k_measured and the supervisor's tracker's mean k_tracked (its
+    `track_stiffness` learns k from the piston's own motion, the surface's on a term of its
+    own), whatever the tracker's sd.
+
+    Each reads soft somewhere: the secant takes a moving surface's force change for the
+    piston's (1.02e4 N/m on 3e4 N/m receding at 5 mm/s, where the tracker read 2.9e4), the
+    tracker drifts soft on a wave (1.5e4 N/m on 3e4, where the secant was right) and its sd
+    stays wide through a stiffness ramp (3000 -> 20000 N/m: 1.9e4 +- 0.8e4, the secant at
+    6400). A k r times too soft adds the piston's speed into the surface, times 1 - r, to
+    the surface's; r times too stiff, times 1 - 1/r, which is less than the piston's own
+    speed. On the soft secant alone, receding at 5 mm/s on 3e4 N/m was 2.22 N off F_d
+    (linear; 1.64 N with this); with the tracker only while its sd was within 25 %, else
+    the secant, 3000 -> 20000 N/m over 2 s was 1.07 N off F_d after it (0.80 N with this,
+    0.36 N without the pull).
+    """
+    return max(k_tracked, k_measured)
+
+
+@njit(inline=True)
+def measure_surface_velocity(s: np.ndarray, f: float, y: float, k: float, dt: float) -> None:
     """Filter the surface's velocity over the last sample into S_V_MEASURED [m/s].
 
-    y - F / k_s is the surface's height when the secant is right: its change over the sample is
-    the piston's less the force's over k_s (the secant's own changes do not enter).
+    y - F / k is the surface's height when the stiffness k [N/m] is right: its change over the
+    sample is the piston's less the force's over k (k's own changes do not enter).
     """
-    dy_e = (y - s[S_Y_PREVIOUS]) - (f - s[S_F_MEASURED_PREVIOUS]) / k_measured
+    dy_e = (y - s[S_Y_PREVIOUS]) - (f - s[S_F_MEASURED_PREVIOUS]) / k
     s[S_V_MEASURED] += MEASURED_VELOCITY_RAD_S * (dy_e - dt * s[S_V_MEASURED])
 
 
@@ -232,6 +254,7 @@ def adaptive_step(
     k_measured: float,
     capped: bool,
     measured: bool,
+    k_tracked: float,
 ) -> float:
     """One sample of the adaptive law: returns y_r [m] (pi, si: the impedance filter's).
 
@@ -241,6 +264,7 @@ def adaptive_step(
     (f_d without a lag); the setpoint's change is fed forward from f_d. `capped`: the
     supervisor cut the last valve command at its force cap (a measurement-side flag too).
     `measured`: the secant is measured in the present contact (not the supervisor's default).
+    `k_tracked`: the mean of the supervisor's stiffness tracker [N/m] (`_supervisor.S_T_K`).
     """
     if contact:
         estimator_step(p, s, f, y, onset)
@@ -268,7 +292,7 @@ def adaptive_step(
         # error) plus w_i times the normalised error, plus the setpoint's own change.
         w, dt = p[P_INTEGRAL_W], p[P_DT]
         df_d = f_d - s[S_F_PREVIOUS]  # the setpoint's change over the sample
-        measure_surface_velocity(s, f, y, k_measured, dt)
+        measure_surface_velocity(s, f, y, velocity_stiffness(k_tracked, k_measured), dt)
         if p[P_LOOP_SHARE] > 0.0:
             w = min(w, p[P_LOOP_SHARE] * p[P_LOOP_NUM] / (p[P_LOOP_DEN] + k_measured))
         if e < -WINDUP_N and s[S_Y_I] > y:

@@ -114,8 +114,10 @@ def controller_step(
         start = y if onset and first else ss[sup.S_Y_R]
         capped = ss[sup.S_CAPPED] > 0.5  # the last valve command was cut at the force cap
         measured = ss[sup.S_SECANT_SET] > 0.5
+        k_t = ss[sup.S_T_K]  # the stiffness tracker's mean
+        f_lag = sf[S_F_LAGGED]
         y_r = ada.adaptive_step(
-            pa, sa, pi, si, f_d, sf[S_F_LAGGED], f, y, contact, onset, start, k_s, capped, measured
+            pa, sa, pi, si, f_d, f_lag, f, y, contact, onset, start, k_s, capped, measured, k_t
         )
         target = sa[ada.S_Y_I]
     else:

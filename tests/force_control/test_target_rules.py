@@ -23,7 +23,7 @@ def _step(k_hat: float, f: float, y: float) -> np.ndarray:
     sa, si = np.zeros(ada.N_STATE), np.zeros(controller.state[1].size)
     ada.reset_adaptive(sa, k_hat, y - f / k_hat)
     sa[ada.S_Y_I], sa[ada.S_F_PREVIOUS], sa[ada.S_Y_PREVIOUS] = y, F_D, y
-    ada.adaptive_step(pa, sa, pi, si, F_D, F_D, f, y, True, False, y, K_S, False, True)
+    ada.adaptive_step(pa, sa, pi, si, F_D, F_D, f, y, True, False, y, K_S, False, True, -1.0)
     return sa
 
 

@@ -24,9 +24,12 @@ def _adaptive_step(
     f_previous: float | None = None,
     f_d_before: float = 10.0,
     measured: bool = True,
+    k_s: float = 3.0e4,
+    k_tracked: float = 0.0,
 ) -> np.ndarray:
-    """One contact sample at F_d = 10 N (f_d_before the sample before), k_s = 3e4 N/m
-    (`measured`: in this contact, else the supervisor's default); the piston was at y_previous
+    """One contact sample at F_d = 10 N (f_d_before the sample before), secant k_s [N/m]
+    (`measured`: in this contact, else the supervisor's default), the stiffness tracker's mean
+    k_tracked [N/m] (0: none, the secant alone); the piston was at y_previous
     [m] and the force f_previous [N]. By default the surface measured over the sample moves at
     v_s (the piston v_s dt back, the force as now), so that the pull towards it adds nothing."""
     controller = ForceController(ControllerConfig())
@@ -38,7 +41,9 @@ def _adaptive_step(
     sa[ada.S_Y_PREVIOUS] = y - v_s * dt if y_previous is None else y_previous
     sa[ada.S_F_MEASURED_PREVIOUS] = f if f_previous is None else f_previous
     sa[ada.S_V_MEASURED] = v_s
-    ada.adaptive_step(pa, sa, pi, si, 10.0, 10.0, f, y, True, False, base, 3.0e4, capped, measured)
+    ada.adaptive_step(
+        pa, sa, pi, si, 10.0, 10.0, f, y, True, False, base, k_s, capped, measured, k_tracked
+    )
     return sa
 
 
@@ -154,6 +159,26 @@ def test_the_surface_velocity_is_pulled_towards_the_measured_one() -> None:
     assert early[ada.S_V_S] == 0.0
 
 
+def test_the_measured_velocity_takes_the_stiffer_of_the_secant_and_the_tracker() -> None:
+    # A surface receding under the pad makes the secant read soft (1.02e4 N/m on 3e4 N/m at
+    # 5 mm/s): F' / k_s, 3x too big, turned the measured velocity around and a surface
+    # receding at 5 mm/s on 3e4 N/m (linear) was 2.22 N off F_d (1.84 N without the pull).
+    # The tracker, which learns k from the piston's own motion, read 2.9e4 N/m there; on a
+    # wave it read soft (1.5e4 N/m) where the secant was right: the stiffer of the two.
+    y, k_e = 0.00205, 3.0e4
+    step, receded = 2.0e-6, 1.0e-6  # the piston 2 um deeper, the surface 1 um
+    before = 10.0 - k_e * (step - receded)
+    measured = ada.MEASURED_VELOCITY_RAD_S * receded
+    for k_s, k_tracked in ((k_e / 3.0, k_e), (k_e, k_e / 2.0)):
+        state = _adaptive_step(
+            10.0, y, y, 0.0, y_previous=y - step, f_previous=before, k_s=k_s, k_tracked=k_tracked
+        )
+        np.testing.assert_allclose(state[ada.S_V_MEASURED], measured, rtol=1e-9)
+    # On the soft secant alone, the surface would be read as coming up.
+    alone = _adaptive_step(10.0, y, y, 0.0, y_previous=y - step, f_previous=before, k_s=k_e / 3.0)
+    assert alone[ada.S_V_MEASURED] < 0.0
+
+
 def test_the_measured_surface_velocity_decays_without_motion() -> None:
     # A still piston under a steady force: the measured velocity decays at its bandwidth, and
     # v_s, above it, is pulled down towards it.
@@ -164,7 +189,7 @@ def test_the_measured_surface_velocity_decays_without_motion() -> None:
     ada.reset_adaptive(sa, 3.0e4, 0.002)
     sa[ada.S_Y_I], sa[ada.S_F_PREVIOUS], sa[ada.S_Y_PREVIOUS] = y, 10.0, y
     sa[ada.S_F_MEASURED_PREVIOUS], sa[ada.S_V_MEASURED] = 10.0, 1.0e-3
-    ada.adaptive_step(pa, sa, pi, si, 10.0, 10.0, 10.0, y, True, False, y, 3.0e4, False, True)
+    ada.adaptive_step(pa, sa, pi, si, 10.0, 10.0, 10.0, y, True, False, y, 3.0e4, False, True, -1.0)
     v_measured = 1.0e-3 * (1.0 - ada.MEASURED_VELOCITY_RAD_S * dt)
     np.testing.assert_allclose(sa[ada.S_V_MEASURED], v_measured, rtol=1e-12)
     np.testing.assert_allclose(sa[ada.S_V_S], dt * ada.SURFACE_PULL_RAD_S * v_measured, rtol=1e-9)
