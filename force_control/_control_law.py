@@ -117,6 +117,10 @@ def controller_step(
         y_r = ada.adaptive_step(
             pa, sa, pi, si, f_d, sf[S_F_LAGGED], f, y, contact, onset, start, k_s, capped, measured
         )
+        if onset:
+            # Back on a surface that receded from the pad: it goes on at the rate measured.
+            v_e = sup.resumed_surface_velocity(ss)
+            sa[ada.S_V_S] = min(max(v_e, -pa[ada.P_V_MAX]), pa[ada.P_V_MAX])
         target = sa[ada.S_Y_I]
     else:
         y_r = imp.impedance_step(pi, si, f_d, f)

@@ -21,7 +21,12 @@ never the law's estimates k_e_hat, y_e_hat. Two hooks:
   `lead` above where the contact was lost within THROW_WINDOW_S of the loss was thrown,
   whatever the loss looked like; after a throw the reference comes back to the hold no faster
   than the viscous friction could brake, and searches on from it at once, within the hold's
-  time no deeper than (setpoint + margin) / the secant before the throw;
+  time no deeper than (setpoint + margin) / the secant before the throw; a contact that
+  faded out (neither) while the surface's recession rate was above its noise and the piston
+  went deeper was lost to a surface receding faster than the loop followed: the search starts
+  at once at that rate plus the measured impact speed (`faded_out`, `fade_search_speed`), and
+  at the re-contact the secant before the loss is the start (re-measured after 0.5 N) and the
+  rate, re-measured across the loss, starts the law's surface velocity;
 - in contact it deepens at most at the contact speed and retreats at most four times as
   fast; while the valve bound below cuts the command it does not run ahead of the piston.
 
@@ -122,7 +127,10 @@ P_TOUCH_DRIFT_N = 37  # the touch test's reference: half the lightest touch it i
 P_TOUCH_ALARM_N = 38  # ... and its alarm on the cumulative sum [N per sample, summed]
 P_TOUCH_SKIP_S = 39  # ... which counts from this long after the loss [s]
 P_VENT_FULL = 40  # 1: a stiffening is vented with the full exhaust (the real cylinder's valve)
-N_PARAMS = 41
+# A receding surface (`track_recession`, a fading loss):
+P_RECEDE_ALPHA = 41  # the recession rate's low-pass coefficient per sample
+P_RECEDE_NOISE = 42  # its noise from the force's: sd [N/s], divided by the secant [N/m]
+N_PARAMS = 43
 
 TOUCH_TIME_S = 0.05
 """Time constant of the mean force out of contact; it counts from twice this after the loss."""
@@ -164,7 +172,12 @@ S_T_WINDOW = 33  # age of the secant's present window [s]
 S_T_STIFFER = 34  # time since a jump last read the secant stiffer [s]
 S_F_D = 35  # the (shaped) setpoint of the last sample (`supervise_reference`) [N]
 S_T_VENT = 36  # time since the present stiffening vent began [s]
-N_STATE = 37
+# A receding surface (`track_recession`, a fading loss):
+S_V_RECEDE = 37  # in contact: the surface's recession rate, low-passed [m/s]
+S_V_FOLLOW = 38  # ... and the piston's own speed, low-passed alike [m/s]
+S_FADED = 39  # 1 when the last contact faded out on a receding surface the piston followed
+S_RESUMED = 40  # 1 in a contact that began after such a fade (`resumed_surface_velocity`)
+N_STATE = 41
 
 LIFT_OFF_SHARE = 2.0
 """A contact that ends from a force of at least this times the contact threshold (to under half
@@ -313,6 +326,17 @@ cap (an instant jump: its peak is over) does not get it: x10 at once at 3e4 N/m,
 settled 0.14 -> 0.37 s with it (the review of session 13)."""
 
 
+RECEDE_TIME_S = 0.02
+"""Time constant of the recession rate and the piston's speed in contact (`track_recession`):
+a surface that starts receding at 2 mm/s under F_d 2 N on 3e4 N/m (67 um of compression)
+fades the force out within ~35 ms, and the rate must be read by then."""
+RECEDE_SD = 4.0
+"""A contact faded on a receding surface only if its recession rate is above this many of the
+rate's standard deviations from the force noise (sigma_F / k_s through the low-pass) ..."""
+RECEDE_MIN_M_S = 5.0e-4
+"""... and above this [m/s], with the piston going deeper (it followed the surface)."""
+
+
 def build_supervisor_parameters(
     dt_s: float,
     supervisor: SupervisorParams,
@@ -379,7 +403,20 @@ def build_supervisor_parameters(
         p[P_VENT_FULL] = 1.0
     p[P_LOAD_K] = model.mass_kg * (IMPACT_SHAPE_RATIO * setpoint_bandwidth_rad_s) ** 2
     build_touch_test(p, dt_s, sensor_lag, force_noise_rms_N)
+    build_recession(p, dt_s, force_noise_rms_N)
     return p
+
+
+def build_recession(p: np.ndarray, dt_s: float, noise_rms_N: float) -> None:
+    """The recession rate's low-pass and its noise into p (`track_recession`).
+
+    The low-passed per-sample difference of white noise sigma has the standard deviation
+    alpha sigma sqrt(2 / (2 - alpha)) / dt (alpha the low-pass coefficient per sample).
+    """
+    alpha = -math.expm1(-dt_s / RECEDE_TIME_S)
+    sigma = max(noise_rms_N, TRACK_NOISE_FLOOR_N)
+    p[P_RECEDE_ALPHA] = alpha
+    p[P_RECEDE_NOISE] = alpha * sigma * math.sqrt(2.0 / (2.0 - alpha)) / dt_s
 
 
 def build_touch_test(p: np.ndarray, dt_s: float, sensor_lag: float, noise_rms_N: float) -> None:
@@ -551,6 +588,74 @@ def restart_stale_window(
 
 
 @njit(inline=True)
+def recession_stiffness(s: np.ndarray) -> float:
+    """The stiffness [N/m] a force change is turned into a surface's motion with.
+
+    The tracked one once known, else the secant. A surface that moves under the pad biases the
+    secant (5 mm/s on 3e4 N/m read 1500 N/m while the tracker held 2.8e4): over it, 0.5 N read
+    as a surface 0.3 mm away, a recession of 46 mm/s, and the search met the surface at 4.7 N.
+    """
+    k_t = tracked_stiffness(s)
+    return k_t if k_t > 0.0 else s[S_K_SECANT]
+
+
+@njit(inline=True)
+def track_recession(p: np.ndarray, s: np.ndarray) -> None:
+    """One contact sample of the surface's recession rate and the piston's speed [m/s].
+
+    The surface is where the force would be nothing, y_e = y - F / k (`recession_stiffness`):
+    its change over the last sample, and the piston's, low-passed at RECEDE_TIME_S. Read only
+    at a loss (`faded_out`). It reads F and y only (never the law's estimates).
+    """
+    a, dt = p[P_RECEDE_ALPHA], p[P_DT]
+    dy = s[S_Y_LAST] - s[S_Y_BEFORE]
+    rate = (dy - (s[S_F_LAST] - s[S_F_BEFORE]) / recession_stiffness(s)) / dt
+    s[S_V_RECEDE] += a * (rate - s[S_V_RECEDE])
+    s[S_V_FOLLOW] += a * (dy / dt - s[S_V_FOLLOW])
+
+
+@njit(inline=True)
+def faded_out(p: np.ndarray, s: np.ndarray) -> bool:
+    """At a loss that was neither a lift-off nor a throw: did the surface recede from the pad?
+
+    Its recession rate above RECEDE_MIN_M_S and RECEDE_SD of its noise, with the piston going
+    deeper: the pad followed a surface that left faster than the loop could (2 mm/s under
+    F_d 2 N on 3e4 N/m), and the surface is still going. Held where the contact was lost it
+    is never met again (10 s of search delay); searched for at once (`fade_search_speed`).
+    """
+    k = min(max(s[S_K_SECANT], p[P_K_LOW]), p[P_K_HIGH])
+    floor = max(RECEDE_MIN_M_S, RECEDE_SD * p[P_RECEDE_NOISE] / k)
+    return s[S_V_RECEDE] > floor and s[S_V_FOLLOW] > 0.0
+
+
+@njit(inline=True)
+def recession_across_loss(s: np.ndarray, f: float, y: float) -> float:
+    """At a re-contact after a fade (force f [N], piston y [m]): the surface's rate [m/s].
+
+    Where the surface was at the loss and is now (y - F / k at both), over the time between:
+    a baseline of 50-100 ms and 0.1-0.2 mm, and the two forces near the threshold alike, so
+    that a wrong secant nearly cancels (4.5e4 N/m on 3e4 read 1.2 mm/s in contact for 2 mm/s,
+    and the law, started from it, lost the contact again within 40 ms). Never negative.
+    """
+    k, t = recession_stiffness(s), s[S_T_LOST]
+    if t <= 0.0:
+        return max(s[S_V_RECEDE], 0.0)
+    moved = (y - f / k) - (s[S_Y_LAST] - s[S_F_LAST] / k)
+    return max(moved / t, 0.0)
+
+
+@njit(inline=True)
+def resumed_surface_velocity(s: np.ndarray) -> float:
+    """At a re-contact after a fade: the surface's measured recession rate [m/s], else 0.
+
+    The law starts its surface velocity v_s from it (`_control_law`): from 0, its base moved
+    by w_i e / k_s only (0.9 mm/s at 1 N of error, 3e4 N/m), under the 2 mm/s the surface
+    went, and the contact faded again within 25 ms.
+    """
+    return s[S_V_RECEDE] if s[S_RESUMED] > 0.5 else 0.0
+
+
+@njit(inline=True)
 def observe_contact(p: np.ndarray, s: np.ndarray, f: float, y: float) -> bool:
     """Update the contact bookkeeping from the measured force f [N]; True at contact onset."""
     # Hysteresis: contact begins above the threshold and ends below half of it, so that the
@@ -561,7 +666,15 @@ def observe_contact(p: np.ndarray, s: np.ndarray, f: float, y: float) -> bool:
     if onset:
         s[S_Y_ONSET], s[S_F_ONSET] = y, f
         s[S_T_WINDOW], s[S_T_STIFFER] = 0.0, STIFFER_JUMP_GAP_S
-        s[S_K_SECANT] = p[P_K_START]
+        s[S_RESUMED] = s[S_FADED]
+        if s[S_FADED] > 0.5:
+            # Back on the surface that receded from the pad: its secant to start from (the
+            # default, 10x too soft at 3e4 N/m, made the loop ring 1 N deep and lose it
+            # again), measured afresh after 0.5 N (a surface that went 100x softer over 50 ms
+            # fades alike, and kept 100x too stiff the force never settled).
+            s[S_V_RECEDE] = recession_across_loss(s, f, y)
+        else:
+            s[S_K_SECANT] = p[P_K_START]
         s[S_SECANT_SET] = 0.0
         if s[S_EVER] < 0.5 and y > s[S_Y_FREE]:
             # The first contact was pressed into from where no force was measured: the
@@ -586,8 +699,12 @@ def observe_contact(p: np.ndarray, s: np.ndarray, f: float, y: float) -> bool:
         jump, still = False, False
         if onset:
             start_tracker(p, s, f, y, s[S_K_SECANT])
+            if s[S_RESUMED] < 0.5:  # (on the same receding surface its rate goes on)
+                s[S_V_RECEDE], s[S_V_FOLLOW] = 0.0, 0.0
+            s[S_FADED] = 0.0
         else:
             jump, still = track_stiffness(p, s, f, y)
+            track_recession(p, s)
         was_set = s[S_SECANT_SET] > 0.5  # measured before in this contact
         k_before = s[S_K_SECANT]
         step = 2.0 if was_set else 0.5
@@ -664,6 +781,7 @@ def observe_contact(p: np.ndarray, s: np.ndarray, f: float, y: float) -> bool:
             lifted = not thrown and s[S_F_LAST] >= p[P_LIFT_OFF_N]
             s[S_LIFTED] = 1.0 if lifted else 0.0
             s[S_THROWN] = 1.0 if thrown else 0.0
+            s[S_FADED] = 1.0 if not (thrown or lifted) and faded_out(p, s) else 0.0
             if thrown:
                 # Thrown off a surface that jumped stiffer: the last position in contact was
                 # deep in it; hold where the last two samples put the surface.
@@ -687,9 +805,32 @@ def measured_impact_speed(p: np.ndarray, s: np.ndarray, f_set: float) -> float:
     contact threshold, 0.4 s at the approach speed, 0.23 s at this. Never slower than the
     approach speed nor faster than the free speed.
     """
-    k = min(max(s[S_K_SECANT], p[P_K_LOW]), p[P_K_HIGH])
+    return impact_speed(p, s[S_K_SECANT], f_set)
+
+
+@njit(inline=True)
+def impact_speed(p: np.ndarray, k: float, f_set: float) -> float:
+    """The approach speed times sqrt(k_max / k) [m/s] (`measured_impact_speed`).
+
+    k [N/m] clamped to the stiffness range, the speed scaled for a setpoint f_set [N] under
+    the margin, never slower than the approach speed nor faster than the free speed.
+    """
+    k = min(max(k, p[P_K_LOW]), p[P_K_HIGH])
     speed = p[P_APPROACH_SPEED] * math.sqrt(p[P_K_HIGH] / k) * min(1.0, f_set / p[P_MARGIN])
     return min(speed, max(p[P_FREE_SPEED], p[P_APPROACH_SPEED]))
+
+
+@njit(inline=True)
+def fade_search_speed(p: np.ndarray, s: np.ndarray, speed: float, f_set: float) -> float:
+    """The search speed after a fading loss [m/s].
+
+    The surface's last recession rate plus the speed a search meets a surface as stiff as the
+    one just left with (`impact_speed`; at least `speed`, the approach speed out of contact):
+    the pad closes on the receding surface as a search does on a still one, and meets it no
+    harder. At most the free speed.
+    """
+    closing = max(speed, impact_speed(p, recession_stiffness(s), f_set))
+    return max(closing, min(closing + s[S_V_RECEDE], p[P_FREE_SPEED]))
 
 
 @njit(inline=True)
@@ -741,19 +882,22 @@ def supervise_reference(
                 # throws the pad off slowly (x10 at 1000 N/m, F_d 4 N, at once: 1.7 N in the
                 # last sample, taken for a lift-off, held there and came back at the approach
                 # speed from the top stop, 2.8 s to settle).
-                s[S_THROWN], s[S_LIFTED] = 1.0, 0.0
+                s[S_THROWN], s[S_LIFTED], s[S_FADED] = 1.0, 0.0, 0.0
             if s[S_THROWN] > 0.5:
                 # ... and come back as fast as the viscous friction alone could stop it
                 # within the distance left to the hold (BRAKE_SHARE).
                 left = s[S_Y_LAST] - previous
                 speed = max(speed, min(p[P_FREE_SPEED], BRAKE_SHARE * p[P_BRAKE_RATE] * left))
         touching = s[S_EVER] > 0.5 and s[S_TOUCHING] > 0.5
+        faded = s[S_EVER] > 0.5 and s[S_FADED] > 0.5
+        if faded:
+            speed = fade_search_speed(p, s, speed, f_set)
         if touching:
             speed = max(speed, measured_impact_speed(p, s, f_set))
         top = min(previous + speed * p[P_DT], max(y + p[P_LEAD], previous))
         if s[S_EVER] > 0.5:
             back = s[S_THROWN] > 0.5 and y >= s[S_Y_LAST]  # thrown, and back at the hold
-            if s[S_T_LOST] < p[P_SEARCH_DELAY] and not touching and not back:
+            if s[S_T_LOST] < p[P_SEARCH_DELAY] and not (touching or back or faded):
                 # Hold where the contact was lost, creeping only as deep as the stiffest
                 # surface of the range can take within the impact margin; after a lift-off
                 # not at all: the surface, back where it was, meets the piston wherever it
