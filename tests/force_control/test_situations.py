@@ -49,7 +49,6 @@ KNOWN_FAILURES: dict[str, dict[tuple[str, str, str], float]] = {
             "max abs error while it changes [N]",
         ): 4.3,
         ("stiffness ramp", "100000 -> 10000 N/m over 2 s, F_d 25", "max abs error after [N]"): 1.49,
-        ("moving surface", "receding 2 mm/s, k_e 30000, F_d 2", "max abs error [N]"): 2,
     },
     "nonlinear": {
         ("stiffness change", "x10 at k_e 1000, F_d 4, over 50 ms", "settle ±0.5 N [s]"): 0.541,
@@ -79,7 +78,6 @@ KNOWN_FAILURES: dict[str, dict[tuple[str, str, str], float]] = {
             "max abs error while it changes [N]",
         ): 5.16,
         ("stiffness ramp", "100000 -> 10000 N/m over 2 s, F_d 25", "max abs error after [N]"): 2.29,
-        ("moving surface", "receding 2 mm/s, k_e 30000, F_d 2", "max abs error [N]"): 2,
         ("moving surface", "sine 0.3 mm 1 Hz, k_e 30000, F_d 3", "max abs error [N]"): 1.66,
         ("moving surface", "sine 0.3 mm 1 Hz, k_e 30000, F_d 10", "max abs error [N]"): 1.27,
         ("moving surface", "sine 0.3 mm 1 Hz, k_e 30000, F_d 30", "max abs error [N]"): 1.25,
