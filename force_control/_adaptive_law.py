@@ -292,7 +292,15 @@ def adaptive_step(
         # error) plus w_i times the normalised error, plus the setpoint's own change.
         w, dt = p[P_INTEGRAL_W], p[P_DT]
         df_d = f_d - s[S_F_PREVIOUS]  # the setpoint's change over the sample
-        measure_surface_velocity(s, f, y, velocity_stiffness(k_tracked, k_measured), dt)
+        if measured:
+            measure_surface_velocity(s, f, y, velocity_stiffness(k_tracked, k_measured), dt)
+            v_max = p[P_V_MAX]
+            s[S_V_MEASURED] = min(max(s[S_V_MEASURED], -v_max), v_max)
+        else:
+            # Over the supervisor's default stiffness (unmeasured, up to 100x soft) an impact
+            # reads as a fast receding surface (+4.4 mm/s at a re-contact on 1e5 N/m over the
+            # default 3000 N/m, which the pull then took into v_s a sample later).
+            s[S_V_MEASURED] = 0.0
         if p[P_LOOP_SHARE] > 0.0:
             w = min(w, p[P_LOOP_SHARE] * p[P_LOOP_NUM] / (p[P_LOOP_DEN] + k_measured))
         if e < -WINDUP_N and s[S_Y_I] > y:

@@ -31,9 +31,9 @@ SITUATIONS = sorted({case.situation for case in build_cases()})
 # (situation, case, target) the controller misses, per plant: the worst of SEEDS when written.
 KNOWN_FAILURES: dict[str, dict[tuple[str, str, str], float]] = {
     "stated": {
-        ("hold", "k_e 300000, F_d 2, k0 200", "overshoot [%]"): 6.64,
-        ("hold", "k_e 300000, F_d 2, k0 300000", "overshoot [%]"): 6.17,
-        ("hold", "k_e 300000, F_d 2, k0 1e+06", "overshoot [%]"): 6.25,
+        ("hold", "k_e 300000, F_d 2, k0 200", "overshoot [%]"): 6.62,
+        ("hold", "k_e 300000, F_d 2, k0 300000", "overshoot [%]"): 6.15,
+        ("hold", "k_e 300000, F_d 2, k0 1e+06", "overshoot [%]"): 6.23,
         ("stiffness ramp", "20000 -> 3000 N/m over 2 s, F_d 10", "max abs error after [N]"): 1.39,
         ("stiffness ramp", "30000 -> 3000 N/m over 2 s, F_d 10", "max abs error after [N]"): 2.34,
         ("stiffness ramp", "100000 -> 10000 N/m over 2 s, F_d 10", "max abs error after [N]"): 2.28,
@@ -48,10 +48,10 @@ KNOWN_FAILURES: dict[str, dict[tuple[str, str, str], float]] = {
             "max abs error while it changes [N]",
         ): 4.22,
         ("stiffness ramp", "100000 -> 10000 N/m over 2 s, F_d 25", "max abs error after [N]"): 1.29,
-        ("moving surface", "receding 2 mm/s, k_e 30000, F_d 2", "max abs error [N]"): 2,
+        ("moving surface", "receding 5 mm/s, k_e 30000, F_d 2", "max abs error [N]"): 2.51,
     },
     "nonlinear": {
-        ("stiffness change", "x10 at k_e 1000, F_d 4, over 50 ms", "settle ±0.5 N [s]"): 0.577,
+        ("stiffness change", "x10 at k_e 1000, F_d 4, over 50 ms", "settle ±0.5 N [s]"): 0.614,
         ("stiffness change", "x10 at k_e 30000, F_d 10, over 0 ms", "settle ±0.5 N [s]"): 0.511,
         ("stiffness ramp", "20000 -> 3000 N/m over 2 s, F_d 10", "max abs error after [N]"): 1.6,
         ("stiffness ramp", "30000 -> 3000 N/m over 2 s, F_d 10", "max abs error after [N]"): 2.4,
@@ -72,7 +72,6 @@ KNOWN_FAILURES: dict[str, dict[tuple[str, str, str], float]] = {
             "max abs error while it changes [N]",
         ): 5.11,
         ("stiffness ramp", "100000 -> 10000 N/m over 2 s, F_d 25", "max abs error after [N]"): 1.92,
-        ("moving surface", "receding 2 mm/s, k_e 30000, F_d 2", "max abs error [N]"): 2,
     },
 }
 

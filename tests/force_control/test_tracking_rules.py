@@ -8,6 +8,7 @@ test_situations.py.
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from force_control import ControllerConfig, ForceController
 from force_control import _adaptive_law as ada
@@ -157,6 +158,21 @@ def test_the_surface_velocity_is_pulled_towards_the_measured_one() -> None:
     # Before the secant is measured in this contact, nothing is pulled (k_s may be 100x soft).
     early = _adaptive_step(10.0, y, y, 0.0, y_previous=y - step, f_previous=10.0, measured=False)
     assert early[ada.S_V_S] == 0.0
+    # Nor is the velocity measured over that default stiffness: an impact read over 3000 N/m on
+    # 1e5 N/m was a +4.4 mm/s receding surface, pulled into v_s a sample later (a re-contact
+    # after a lift-off at 1e5 N/m, nonlinear: 13.41 N against 12.76 N without the pull).
+    assert early[ada.S_V_MEASURED] == 0.0
+
+
+def test_the_measured_surface_velocity_is_bounded_as_v_s_is() -> None:
+    # A stiffening read over the old stiffness is a surface racing up (-368 mm/s at x10 from
+    # 3000 N/m): the measured velocity is kept within v_s's own bound.
+    y = 0.00205
+    jump = _adaptive_step(10.0, y, y, 0.0, y_previous=y - 1.0e-3, f_previous=10.0)
+    controller = ForceController(ControllerConfig())
+    v_max = controller.parameters[2][ada.P_V_MAX]
+    assert v_max < ada.MEASURED_VELOCITY_RAD_S * 1.0e-3  # unbounded, it would be past it
+    assert jump[ada.S_V_MEASURED] == pytest.approx(v_max, rel=1e-12)
 
 
 def test_the_measured_velocity_takes_the_stiffer_of_the_secant_and_the_tracker() -> None:
