@@ -105,15 +105,19 @@ MEASURED_VELOCITY_RAD_S = 40.0
 the force's rate over the stiffness, `velocity_stiffness`: what the surface under the pad
 does). A first-order filter on a difference; pulled towards unfiltered differences, v_s took
 the force noise in as a velocity (sigma_F / k per sample, 40 times: 2 N holds at 3e4 N/m
-overshot 5.2-5.4 %, 2.9-3.5 % before; a hold on 500 N/m had 0.048 N of steady-state error,
-0.006 N before)."""
+overshot 5.2-5.4 %; a hold on 500 N/m had 0.048 N of steady-state error, 0.006 N before).
+Filtered, the noise still costs the 2 N holds (worst of 5 seeds): 3.9-4.8 % at 3e4 N/m in the
+table (2.9-5.0 % without the pull), 5.27 % at 2e4 N/m, nonlinear (3.82 %), and 5.32 % at 3e4 N/m
+on seeds 5-9 (3.69 %). At 20 / 30 rad/s that hold is 4.45 / 4.83 %, but the 3 N wave below
+misses (1.22 / 1.01 N); two stages at 80 rad/s (the same lag) met the holds and rang on the
+wave (3.8 N): the piston's own speed, through a k that is off, closes a loop over the pull."""
 SURFACE_PULL_RAD_S = 40.0
 """v_s is pulled at this rate [rad/s] towards that measured velocity. With the force error
 alone, v_s integrates its way through each change of the surface's speed: on a 0.3 mm, 1 Hz
 wave at 3e4 N/m the reference ran 35-50 um too deep as the surface slowed to its reversals
-(the loop's lag y_e'' / (w_v w_i), w_v 10 and w_i ~30 rad/s): 1.1-1.3 N over F_d, nonlinear
-(0.73 N with the pull). A pull at 15 rad/s met neither that wave at F_d 3 N (1.11 N) nor the
-holds below."""
+(the loop's lag y_e'' / (w_v w_i), w_v 10 and w_i ~30 rad/s): 1.25-1.66 N off F_d at F_d 3-30
+N, nonlinear (0.73-0.91 N with the pull). A pull at 15 rad/s met neither that wave at F_d 3 N
+(1.11 N) nor the holds below."""
 PULL_BAND_N = 1.0
 """The pull works only while the setpoint stands and the force error is within this [N]: in a
 loading (the setpoint shaped up from the force met) or a stiffness change F' / k_s is not the
@@ -127,20 +131,20 @@ surface's motion, k_s is off. Pulled there too, a 3e5 N/m hold (nonlinear, F_d 1
 def velocity_stiffness(k_tracked: float, k_measured: float) -> float:
     """The stiffness [N/m] the measured velocity takes the force's change over.
 
-    The stiffer of the secant k_measured and the supervisor's tracker's mean k_tracked (its
-    `track_stiffness` learns k from the piston's own motion, the surface's on a term of its
-    own), whatever the tracker's sd.
+    The stiffer of the secant k_measured and the supervisor's tracker's raw mean k_tracked
+    (S_T_K, not the sd-gated `tracked_stiffness`: `track_stiffness` learns k from the piston's
+    own motion, the surface's on a term of its own), whatever the tracker's sd.
 
     Each reads soft somewhere: the secant takes a moving surface's force change for the
     piston's (1.02e4 N/m on 3e4 N/m receding at 5 mm/s, where the tracker read 2.9e4), the
     tracker drifts soft on a wave (1.5e4 N/m on 3e4, where the secant was right) and its sd
     stays wide through a stiffness ramp (3000 -> 20000 N/m: 1.9e4 +- 0.8e4, the secant at
-    6400). A k r times too soft adds the piston's speed into the surface, times 1 - r, to
-    the surface's; r times too stiff, times 1 - 1/r, which is less than the piston's own
-    speed. On the soft secant alone, receding at 5 mm/s on 3e4 N/m was 2.22 N off F_d
-    (linear; 1.64 N with this); with the tracker only while its sd was within 25 %, else
-    the secant, 3000 -> 20000 N/m over 2 s was 1.07 N off F_d after it (0.80 N with this,
-    0.36 N without the pull).
+    6400). With F = k_e (y - y_e), y' - F' / k = (1 - k_e / k) y' + (k_e / k) y_e': a k r times
+    too soft reads (1 - r) y' + r y_e' (r = 3 turns a receding surface around), r times too
+    stiff (1 - 1/r) y' + y_e' / r, which never reads more than the two speeds. On the soft
+    secant alone, receding at 5 mm/s on 3e4 N/m was 2.22 N off F_d (linear; 1.64 N with this);
+    with the tracker only while its sd was within 25 %, else the secant, 3000 -> 20000 N/m over
+    2 s was 1.07 N off F_d after it (0.80 N with this, 0.36 N without the pull).
     """
     return max(k_tracked, k_measured)
 
