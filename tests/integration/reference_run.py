@@ -28,7 +28,10 @@ k_e_hat: polish rms 0.45152 -> 0.45240 N, peak 10.1034 -> 10.1035 N, outside the
 0.286 s; the trajectory is identical); retaken in session 12 after the inner loop's friction
 feedforward, the throw rules and the retreat's secant reading (only force figures, the removal's
 last digits and k_e_hat: polish rms 0.45240 -> 0.45175 N, peak 10.1035 N, outside the band
-0.286 -> 0.282 s; the trajectory is identical).
+0.286 -> 0.282 s; the trajectory is identical); retaken in session 14 after the law's measured
+surface velocity and the supervisor's fade search (only force figures, the removal's last digits
+and k_e_hat: polish rms 0.45175 -> 0.45276 N, peak 10.1035 -> 10.1423 N; the trajectory is
+identical).
 Runtimes, the job's source path and the program's hash (its header names the job file) are
 left out; every other number of report.json is kept, with every 5000th trajectory and force row.
 """

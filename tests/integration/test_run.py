@@ -69,9 +69,9 @@ def test_default_program_checks_against_its_trajectory(default_run: Path) -> Non
 
 @pytest.mark.xfail(
     strict=True,
-    reason="issue 10: on the nonlinear cylinder (the job default) the force is 1.68 N off F_d "
-    "outside the board/aluminium crossings (bound 1 N) and 2.80 N while crossing (bound 2 N; "
-    "noise seeds 0-4: up to 1.68 / 2.80 N; session 11: 1.70 / 2.79 N): after a crossing onto "
+    reason="issue 10: on the nonlinear cylinder (the job default) the force is 1.42 N off F_d "
+    "outside the board/aluminium crossings (bound 1 N) and 2.70 N while crossing (bound 2 N; "
+    "noise seeds 0-4: up to 1.42 / 2.70 N; session 13: 1.68 / 2.80 N): after a crossing onto "
     "the board the secant that scales the loop stays too stiff (the force sags by less than a "
     "re-measure's 2 N) and the force overshoots after the ramp; at a crossing's start the "
     "piston must follow y = F / k at F k' / k^2, ~10 mm/s (the table's 'stiffness ramp' rows)",
